@@ -1,0 +1,346 @@
+#include "common/load_mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <numeric>
+#include <queue>
+#include <sstream>
+#include <unordered_map>
+
+#include "common/errors.h"
+#include "common/log.h"
+#include "common/sha256.h"
+
+namespace xparam {
+namespace {
+
+using Tri = std::array<int, 3>;
+
+uint64_t edge_key(int a, int b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b);
+}
+
+struct EdgeFaces {
+  int faces[2] = {-1, -1};
+  int count = 0;
+};
+
+std::unordered_map<uint64_t, EdgeFaces> build_edge_map(const std::vector<Tri>& tris,
+                                                       const std::string& name) {
+  std::unordered_map<uint64_t, EdgeFaces> em;
+  em.reserve(tris.size() * 2);
+  for (size_t f = 0; f < tris.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      auto& e = em[edge_key(tris[f][k], tris[f][(k + 1) % 3])];
+      if (e.count < 2) e.faces[e.count] = static_cast<int>(f);
+      ++e.count;
+      if (e.count == 3) {
+        throw InvalidInputError(name, "non-manifold edge (" + std::to_string(tris[f][k]) + ", " +
+                                          std::to_string(tris[f][(k + 1) % 3]) +
+                                          ") is shared by 3 or more faces");
+      }
+    }
+  return em;
+}
+
+// True if face f traverses the directed edge a->b.
+bool has_directed(const Tri& t, int a, int b) {
+  for (int k = 0; k < 3; ++k)
+    if (t[k] == a && t[(k + 1) % 3] == b) return true;
+  return false;
+}
+
+std::string join_ints(const std::vector<int>& v, size_t max_items = 8) {
+  std::ostringstream os;
+  for (size_t i = 0; i < v.size() && i < max_items; ++i) os << (i ? ", " : "") << v[i];
+  if (v.size() > max_items) os << ", ...";
+  return os.str();
+}
+
+}  // namespace
+
+json MeshRepairReport::to_json() const {
+  return {{"file_vertices", file_vertices},   {"file_faces", file_faces},
+          {"triangulated_polygons", triangulated_polygons},
+          {"reoriented_faces", reoriented_faces},
+          {"filled_holes", filled_holes},     {"appended_vertices", appended_vertices},
+          {"appended_faces", appended_faces}, {"zero_area_faces", zero_area_faces},
+          {"genus", genus}};
+}
+
+std::string MeshRepairReport::summary() const {
+  std::vector<std::string> parts;
+  if (triangulated_polygons)
+    parts.push_back("triangulated " + std::to_string(triangulated_polygons) + " polygons");
+  if (reoriented_faces) parts.push_back("re-oriented " + std::to_string(reoriented_faces) + " faces");
+  if (!filled_holes.empty())
+    parts.push_back("filled " + std::to_string(filled_holes.size()) + " holes (" +
+                    join_ints(filled_holes) + " edges) with " + std::to_string(appended_vertices) +
+                    " appended vertices");
+  if (zero_area_faces) parts.push_back(std::to_string(zero_area_faces) + " zero-area faces kept");
+  std::string s;
+  for (size_t i = 0; i < parts.size(); ++i) s += (i ? "; " : "") + parts[i];
+  return s.empty() ? "no repairs" : s;
+}
+
+LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
+                               const MeshLoadOptions& opt) {
+  LoadedMesh out;
+  out.path = name;
+  MeshRepairReport& rep = out.report;
+  const int nv = static_cast<int>(raw.points.size());
+  rep.file_vertices = nv;
+  rep.file_faces = static_cast<int>(raw.faces.size());
+  if (nv == 0) throw InvalidInputError(name, "contains no vertices");
+  if (raw.faces.empty()) throw InvalidInputError(name, "contains no faces");
+  for (int i = 0; i < nv; ++i)
+    if (!raw.points[static_cast<size_t>(i)].allFinite())
+      throw InvalidInputError(name, "vertex " + std::to_string(i) +
+                                        " has a non-finite coordinate (NaN or infinity)");
+
+  // Faces: range, size, repeated corners; triangulate polygons as fans.
+  std::vector<Tri> tris;
+  tris.reserve(raw.faces.size());
+  for (size_t f = 0; f < raw.faces.size(); ++f) {
+    const auto& face = raw.faces[f];
+    if (face.size() < 3)
+      throw InvalidInputError(name, "face " + std::to_string(f) + " has " +
+                                        std::to_string(face.size()) + " corners (need 3)");
+    for (int v : face)
+      if (v < 0 || v >= nv)
+        throw InvalidInputError(name, "face " + std::to_string(f) + " references vertex " +
+                                          std::to_string(v) + ", out of range 0.." +
+                                          std::to_string(nv - 1));
+    std::vector<int> sorted(face);
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+      throw InvalidInputError(name, "face " + std::to_string(f) +
+                                        " is degenerate (uses a vertex twice)");
+    if (face.size() > 3) {
+      if (!opt.triangulate)
+        throw InvalidInputError(name, "face " + std::to_string(f) + " has " +
+                                          std::to_string(face.size()) +
+                                          " corners; only triangles are accepted");
+      ++rep.triangulated_polygons;
+      for (size_t k = 1; k + 1 < face.size(); ++k) tris.push_back({face[0], face[k], face[k + 1]});
+    } else {
+      tris.push_back({face[0], face[1], face[2]});
+    }
+  }
+  // Duplicate faces (same vertex set).
+  {
+    std::map<Tri, int> seen;
+    for (size_t f = 0; f < tris.size(); ++f) {
+      Tri s = tris[f];
+      std::sort(s.begin(), s.end());
+      auto [it, inserted] = seen.emplace(s, static_cast<int>(f));
+      if (!inserted)
+        throw InvalidInputError(name, "faces " + std::to_string(it->second) + " and " +
+                                          std::to_string(f) + " are duplicates");
+    }
+  }
+  // Unreferenced vertices.
+  {
+    std::vector<char> used(static_cast<size_t>(nv), 0);
+    for (const auto& t : tris)
+      for (int v : t) used[static_cast<size_t>(v)] = 1;
+    std::vector<int> unused;
+    for (int i = 0; i < nv; ++i)
+      if (!used[static_cast<size_t>(i)]) unused.push_back(i);
+    if (!unused.empty())
+      throw InvalidInputError(name, std::to_string(unused.size()) +
+                                        " unreferenced vertices (first: " + join_ints(unused, 4) +
+                                        ")");
+  }
+  auto em = build_edge_map(tris, name);
+
+  // Non-manifold vertices: the faces around a vertex must form one fan.
+  {
+    std::vector<std::vector<int>> vf(static_cast<size_t>(nv));
+    for (int f = 0; f < static_cast<int>(tris.size()); ++f)
+      for (int v : tris[static_cast<size_t>(f)]) vf[static_cast<size_t>(v)].push_back(f);
+    for (int v = 0; v < nv; ++v) {
+      const auto& fs = vf[static_cast<size_t>(v)];
+      // Union faces that share an edge through v.
+      std::vector<int> parent(fs.size());
+      std::iota(parent.begin(), parent.end(), 0);
+      std::function<int(int)> find = [&](int x) {
+        return parent[static_cast<size_t>(x)] == x ? x
+                                                   : parent[static_cast<size_t>(x)] =
+                                                         find(parent[static_cast<size_t>(x)]);
+      };
+      for (size_t i = 0; i < fs.size(); ++i)
+        for (size_t j = i + 1; j < fs.size(); ++j) {
+          const Tri& a = tris[static_cast<size_t>(fs[i])];
+          const Tri& b = tris[static_cast<size_t>(fs[j])];
+          int shared = 0;
+          for (int x : a)
+            for (int y : b)
+              if (x == y) ++shared;
+          if (shared == 2) parent[static_cast<size_t>(find(static_cast<int>(i)))] = find(static_cast<int>(j));
+        }
+      int roots = 0;
+      for (size_t i = 0; i < fs.size(); ++i)
+        if (find(static_cast<int>(i)) == static_cast<int>(i)) ++roots;
+      if (roots > 1)
+        throw InvalidInputError(name, "non-manifold vertex " + std::to_string(v) + " (" +
+                                          std::to_string(roots) + " separate face fans meet there)");
+    }
+  }
+
+  // Connected components over faces (edge adjacency).
+  const int nf = static_cast<int>(tris.size());
+  std::vector<int> comp(static_cast<size_t>(nf), -1);
+  int ncomp = 0;
+  std::vector<char> flipped(static_cast<size_t>(nf), 0);
+  for (int seed = 0; seed < nf; ++seed) {
+    if (comp[static_cast<size_t>(seed)] >= 0) continue;
+    std::queue<int> q;
+    q.push(seed);
+    comp[static_cast<size_t>(seed)] = ncomp;
+    while (!q.empty()) {
+      int f = q.front();
+      q.pop();
+      const Tri& t = tris[static_cast<size_t>(f)];
+      for (int k = 0; k < 3; ++k) {
+        int a = t[k], b = t[(k + 1) % 3];
+        const EdgeFaces& e = em[edge_key(a, b)];
+        if (e.count != 2) continue;
+        int g = e.faces[0] == f ? e.faces[1] : e.faces[0];
+        // Consistent when g traverses b->a.
+        bool consistent = has_directed(tris[static_cast<size_t>(g)], b, a);
+        if (comp[static_cast<size_t>(g)] < 0) {
+          comp[static_cast<size_t>(g)] = ncomp;
+          if (!consistent) {
+            if (!opt.repair_orientation)
+              throw InvalidInputError(name, "faces " + std::to_string(f) + " and " +
+                                                std::to_string(g) +
+                                                " are wound inconsistently");
+            std::swap(tris[static_cast<size_t>(g)][1], tris[static_cast<size_t>(g)][2]);
+            flipped[static_cast<size_t>(g)] ^= 1;
+          }
+          q.push(g);
+        } else if (!consistent) {
+          throw InvalidInputError(name, "surface is not orientable (faces " + std::to_string(f) +
+                                            " and " + std::to_string(g) + ")");
+        }
+      }
+    }
+    ++ncomp;
+  }
+  if (ncomp > 1 && opt.require_single_component) {
+    std::vector<int> sizes(static_cast<size_t>(ncomp), 0);
+    for (int c : comp) ++sizes[static_cast<size_t>(c)];
+    std::sort(sizes.rbegin(), sizes.rend());
+    throw InvalidInputError(name, "has " + std::to_string(ncomp) +
+                                      " connected components (face counts " + join_ints(sizes) +
+                                      "); expected one");
+  }
+
+  // Boundary loops.
+  std::unordered_map<int, int> next_on_boundary;  // directed boundary edge a->b (face side)
+  for (const auto& t : tris)
+    for (int k = 0; k < 3; ++k) {
+      int a = t[k], b = t[(k + 1) % 3];
+      if (em[edge_key(a, b)].count == 1) next_on_boundary[b] = a;  // hole traversed b->a
+    }
+  std::vector<std::vector<int>> loops;
+  {
+    std::vector<int> starts;
+    for (auto& kv : next_on_boundary) starts.push_back(kv.first);
+    std::sort(starts.begin(), starts.end());
+    std::unordered_map<int, char> done;
+    for (int s : starts) {
+      if (done[s]) continue;
+      std::vector<int> loop;
+      int v = s;
+      while (!done[v]) {
+        done[v] = 1;
+        loop.push_back(v);
+        auto it = next_on_boundary.find(v);
+        if (it == next_on_boundary.end()) break;
+        v = it->second;
+      }
+      loops.push_back(loop);
+    }
+  }
+  Mesh& m = out.mesh;
+  std::vector<Eigen::Vector3d> pts(raw.points);
+  if (!loops.empty()) {
+    std::vector<int> sizes;
+    for (auto& l : loops) sizes.push_back(static_cast<int>(l.size()));
+    if (!opt.fill_holes) {
+      if (opt.require_closed)
+        throw InvalidInputError(name, "is open: " + std::to_string(loops.size()) +
+                                          " boundary loops (" + join_ints(sizes) +
+                                          " edges); hole filling is off");
+    } else {
+      for (size_t i = 0; i < loops.size(); ++i)
+        if (sizes[i] > opt.max_hole_edges)
+          throw InvalidInputError(name, "has a hole of " + std::to_string(sizes[i]) +
+                                            " boundary edges, larger than the fill limit " +
+                                            std::to_string(opt.max_hole_edges) + " (" +
+                                            std::to_string(loops.size()) + " loops: " +
+                                            join_ints(sizes) + " edges)");
+      for (const auto& loop : loops) {
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        for (int v : loop) c += pts[static_cast<size_t>(v)];
+        c /= static_cast<double>(loop.size());
+        int cv = static_cast<int>(pts.size());
+        pts.push_back(c);
+        // The loop runs b->a along each boundary edge a->b of its face, so (c, loop[i],
+        // loop[i+1]) closes the hole with matching orientation.
+        for (size_t i = 0; i < loop.size(); ++i)
+          tris.push_back({cv, loop[i], loop[(i + 1) % loop.size()]});
+        flipped.push_back(0);
+        rep.filled_holes.push_back(static_cast<int>(loop.size()));
+        ++rep.appended_vertices;
+        rep.appended_faces += static_cast<int>(loop.size());
+      }
+    }
+  }
+  m.V.resize(static_cast<Eigen::Index>(pts.size()), 3);
+  for (size_t i = 0; i < pts.size(); ++i) m.V.row(static_cast<Eigen::Index>(i)) = pts[i].transpose();
+  m.F.resize(static_cast<Eigen::Index>(tris.size()), 3);
+  for (size_t f = 0; f < tris.size(); ++f)
+    m.F.row(static_cast<Eigen::Index>(f)) << tris[f][0], tris[f][1], tris[f][2];
+
+  // Outward orientation for closed meshes.
+  const bool closed = loops.empty() || opt.fill_holes;
+  if (closed && signed_volume(m) < 0) {
+    if (!opt.repair_orientation && rep.reoriented_faces == 0)
+      throw InvalidInputError(name, "faces are wound inward (negative volume)");
+    for (int f = 0; f < m.F.rows(); ++f) std::swap(m.F(f, 1), m.F(f, 2));
+    for (auto& x : flipped) x ^= 1;
+  }
+  for (int f = 0; f < nf; ++f) rep.reoriented_faces += flipped[static_cast<size_t>(f)];
+  for (int f = 0; f < m.F.rows(); ++f) {
+    Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    if ((b - a).cross(c - a).norm() == 0.0) ++rep.zero_area_faces;
+  }
+  // Euler characteristic of the closed result: chi = V - E + F = 2 - 2g.
+  {
+    long E = 0;
+    std::unordered_map<uint64_t, char> edges;
+    for (int f = 0; f < m.F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) edges[edge_key(m.F(f, k), m.F(f, (k + 1) % 3))] = 1;
+    E = static_cast<long>(edges.size());
+    long chi = m.V.rows() - E + m.F.rows();
+    long boundary = (closed ? 0 : static_cast<long>(loops.size()));
+    rep.genus = static_cast<int>((2 - chi - boundary) / 2);
+  }
+  return out;
+}
+
+LoadedMesh load_mesh(const std::string& path, const MeshLoadOptions& options) {
+  RawMesh raw = read_mesh_raw(path);
+  LoadedMesh lm = validate_and_repair(raw, path, options);
+  lm.sha256 = sha256_file(path);
+  if (lm.report.changed()) log_info(path + ": " + lm.report.summary());
+  return lm;
+}
+
+}  // namespace xparam
