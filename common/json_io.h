@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "common/errors.h"
+
 namespace xparam {
 
 using json = nlohmann::json;
@@ -69,5 +71,17 @@ void require_made_from(const json& doc, const std::string& doc_path, const std::
 /// Typed field access with messages naming the file and the field.
 const json& require_field(const json& doc, const std::string& doc_path, const std::string& field);
 const json& require_array(const json& doc, const std::string& doc_path, const std::string& field);
+
+/// Runs `parse` (which reads fields of a document from `path`) and turns nlohmann's type and
+/// range errors into InvalidInputError(path, "malformed content: ..."), so that a wrong field
+/// type is reported like any other bad input (exit 3). Use around every *_from_json call.
+template <typename F>
+auto parse_fields(const std::string& path, F&& parse) -> decltype(parse()) {
+  try {
+    return parse();
+  } catch (const nlohmann::json::exception& e) {
+    throw InvalidInputError(path, std::string("malformed content: ") + e.what());
+  }
+}
 
 }  // namespace xparam

@@ -4,6 +4,7 @@
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -58,10 +59,10 @@ class SoupImporter : public BaseImporter {
   void set_halfedge(VH, HH) override {}
   void set_normal(VH, const Vec3f&) override {}
   void set_normal(VH, const Vec3d&) override {}
-  void set_color(VH, const Vec3uc&) override {}
-  void set_color(VH, const Vec4uc&) override {}
-  void set_color(VH, const Vec3f&) override {}
-  void set_color(VH, const Vec4f&) override {}
+  void set_color(VH v, const Vec3uc& c) override { store_color(v, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0); }
+  void set_color(VH v, const Vec4uc& c) override { store_color(v, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0); }
+  void set_color(VH v, const Vec3f& c) override { store_color(v, c[0], c[1], c[2]); }
+  void set_color(VH v, const Vec4f& c) override { store_color(v, c[0], c[1], c[2]); }
   void set_texcoord(VH, const Vec2f&) override {}
   void set_status(VH, const OpenMesh::Attributes::StatusInfo&) override {}
   void set_next(HH, HH) override {}
@@ -89,8 +90,23 @@ class SoupImporter : public BaseImporter {
   size_t n_faces() const override { return out_.faces.size(); }
   size_t n_edges() const override { return 0; }
 
+  /// Colours are kept only if every vertex got one.
+  void finish_colors() {
+    if (colored_ != out_.points.size() || out_.colors.size() != out_.points.size())
+      out_.colors.clear();
+  }
+
  private:
+  void store_color(VH v, double r, double g, double b) {
+    if (v.idx() < 0 || static_cast<size_t>(v.idx()) >= out_.points.size()) return;
+    if (out_.colors.size() < out_.points.size())
+      out_.colors.resize(out_.points.size(), Eigen::Vector3d::Zero());
+    out_.colors[static_cast<size_t>(v.idx())] =
+        Eigen::Vector3d(std::clamp(r, 0.0, 1.0), std::clamp(g, 0.0, 1.0), std::clamp(b, 0.0, 1.0));
+    ++colored_;
+  }
   RawMesh& out_;
+  size_t colored_ = 0;
 };
 
 // Counts the elements the header of an OFF/PLY file announces, to detect truncation
@@ -165,6 +181,8 @@ class Tokens {
     return true;
   }
   int line() const { return line_; }
+  /// The next token on the current line only (false at the end of the line).
+  bool next_on_line(std::string& tok) { return static_cast<bool>(ls_ >> tok); }
   /// Drops what is left of the current line (OFF faces may carry colours after the indices).
   void drop_rest_of_line() {
     ls_.clear();
@@ -181,7 +199,7 @@ RawMesh read_off(const std::string& path, const std::string& text) {
   Tokens t(text);
   std::string tok;
   if (!t.next(tok)) throw InvalidInputError(path, "file is empty");
-  const bool color = tok == "COFF", normal = tok == "NOFF" || tok == "CNOFF";
+  const bool color = tok == "COFF" || tok == "CNOFF", normal = tok == "NOFF" || tok == "CNOFF";
   if (tok != "OFF" && !color && !normal) {
     if (tok.size() >= 3 && tok.substr(tok.size() - 3) == "OFF")
       throw InvalidInputError(path, "OFF variant \"" + tok + "\" is not supported");
@@ -194,6 +212,7 @@ RawMesh read_off(const std::string& path, const std::string& text) {
     throw InvalidInputError(path, "malformed OFF header (expected vertex, face and edge counts)");
   RawMesh raw;
   raw.points.reserve(static_cast<size_t>(nv));
+  bool colors_ok = color, decimal_colors = false;
   for (long i = 0; i < nv; ++i) {
     double xyz[3];
     for (int k = 0; k < 3; ++k) {
@@ -205,8 +224,25 @@ RawMesh read_off(const std::string& path, const std::string& text) {
         throw InvalidInputError(path, "line " + std::to_string(t.line()) + ": bad coordinate \"" +
                                           tok.substr(0, 20) + "\"");
     }
-    t.drop_rest_of_line();  // colours / normals (COFF, NOFF) follow on the same line
+    if (color && colors_ok) {  // [normal] then colour follow on the same line (CNOFF, COFF)
+      std::string skip;
+      for (int k = 0; k < (normal ? 3 : 0) && colors_ok; ++k) colors_ok = t.next_on_line(skip);
+      Eigen::Vector3d rgb;
+      for (int k = 0; k < 3 && colors_ok; ++k) {
+        colors_ok = t.next_on_line(tok) && parse_double(tok, rgb[k]) && std::isfinite(rgb[k]);
+        if (colors_ok && tok.find_first_of(".eE") != std::string::npos) decimal_colors = true;
+      }
+      if (colors_ok) raw.colors.push_back(rgb);
+    }
+    t.drop_rest_of_line();  // alpha / normals / anything else on the vertex line
     raw.points.emplace_back(xyz[0], xyz[1], xyz[2]);
+  }
+  // Colours only when every vertex has one: integers are 0..255, decimals 0..1.
+  if (!colors_ok || raw.colors.size() != raw.points.size()) {
+    raw.colors.clear();
+  } else {
+    for (auto& c : raw.colors)
+      for (int k = 0; k < 3; ++k) c[k] = std::clamp(decimal_colors ? c[k] : c[k] / 255.0, 0.0, 1.0);
   }
   raw.faces.reserve(static_cast<size_t>(nf));
   for (long f = 0; f < nf; ++f) {
@@ -311,6 +347,8 @@ RawMesh read_mesh_raw(const std::string& path) {
   }
   SoupImporter importer(raw);
   OpenMesh::IO::Options opt;
+  // Without this request OpenMesh's PLY reader skips the colour properties.
+  if (ext == "ply") opt += OpenMesh::IO::Options::VertexColor;
   // OpenMesh's readers print diagnostics to std::cerr; silence them, we report ourselves.
   std::streambuf* old = std::cerr.rdbuf();
   std::ostringstream sink;
@@ -323,6 +361,7 @@ RawMesh read_mesh_raw(const std::string& path) {
   }
   std::cerr.rdbuf(old);
   if (!ok) throw InvalidInputError(path, "could not parse as ." + ext + " (malformed or truncated)");
+  importer.finish_colors();
   long nv = 0, nf = 0;
   if (announced_counts(path, ext, nv, nf)) {
     if (static_cast<long>(raw.points.size()) < nv || static_cast<long>(raw.faces.size()) < nf)
