@@ -33,7 +33,8 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   max_depth_ = 0;
   const int nf = static_cast<int>(F.rows());
   if (nf == 0) return;
-  if (F.cols() != 3 || V.cols() != 3) throw AlgorithmError("AabbTree::build: expected #F by 3 and #V by 3");
+  if (F.cols() != 3 || V.cols() != 3)
+    throw AlgorithmError("AabbTree::build: expected #F by 3 and #V by 3");
   std::vector<Eigen::Vector3d> centroids(static_cast<size_t>(nf));
   faces_.resize(static_cast<size_t>(nf));
   for (int f = 0; f < nf; ++f) {
@@ -48,7 +49,8 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   // Temporary corner storage indexed by face id, used while building boxes.
   corners_.resize(static_cast<size_t>(3 * nf));
   for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) corners_[static_cast<size_t>(3 * f + k)] = V.row(F(f, k)).transpose();
+    for (int k = 0; k < 3; ++k)
+      corners_[static_cast<size_t>(3 * f + k)] = V.row(F(f, k)).transpose();
   nodes_.reserve(static_cast<size_t>(2 * (nf / kLeafSize + 1)));
   build_node(0, nf, centroids, 1);
   // Re-store the corners in leaf order for cache-friendly queries.
@@ -126,8 +128,8 @@ void AabbTree::search(const Eigen::Vector3d& q, ClosestPoint& best) const {
       for (int s = node.begin; s < node.end; ++s) {
         const size_t k = static_cast<size_t>(s);
         Eigen::Vector3d bary;
-        const Eigen::Vector3d p =
-            closest_point_on_triangle(q, corners_[3 * k], corners_[3 * k + 1], corners_[3 * k + 2], &bary);
+        const Eigen::Vector3d p = closest_point_on_triangle(q, corners_[3 * k], corners_[3 * k + 1],
+                                                            corners_[3 * k + 2], &bary);
         const double d = (q - p).squaredNorm();
         const int f = faces_[k];
         if (d < best.sq_distance || (d == best.sq_distance && f < best.face)) {

@@ -14,7 +14,7 @@ namespace xparam {
 
 /// Result of a closest-point query.
 struct ClosestPoint {
-  int face = -1;                                 ///< closest face (-1: empty tree)
+  int face = -1;                                   ///< closest face (-1: empty tree)
   Eigen::Vector3d bary = Eigen::Vector3d::Zero();  ///< for the face's corners F(face, 0..2)
   Eigen::Vector3d point = Eigen::Vector3d::Zero();
   double sq_distance = 0.0;  ///< squared distance from the query to `point`
@@ -56,9 +56,9 @@ class AabbTree {
   void search(const Eigen::Vector3d& q, ClosestPoint& best) const;
 
   std::vector<Node> nodes_;
-  std::vector<int> faces_;                     ///< face ids in leaf order
-  std::vector<Eigen::Vector3d> corners_;      ///< 3 corners per face, in leaf order
-  std::vector<int> slot_of_face_;              ///< face id -> position in faces_
+  std::vector<int> faces_;                ///< face ids in leaf order
+  std::vector<Eigen::Vector3d> corners_;  ///< 3 corners per face, in leaf order
+  std::vector<int> slot_of_face_;         ///< face id -> position in faces_
   int max_depth_ = 0;
 };
 

@@ -59,8 +59,12 @@ class SoupImporter : public BaseImporter {
   void set_halfedge(VH, HH) override {}
   void set_normal(VH, const Vec3f&) override {}
   void set_normal(VH, const Vec3d&) override {}
-  void set_color(VH v, const Vec3uc& c) override { store_color(v, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0); }
-  void set_color(VH v, const Vec4uc& c) override { store_color(v, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0); }
+  void set_color(VH v, const Vec3uc& c) override {
+    store_color(v, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0);
+  }
+  void set_color(VH v, const Vec4uc& c) override {
+    store_color(v, c[0] / 255.0, c[1] / 255.0, c[2] / 255.0);
+  }
   void set_color(VH v, const Vec3f& c) override { store_color(v, c[0], c[1], c[2]); }
   void set_color(VH v, const Vec4f& c) override { store_color(v, c[0], c[1], c[2]); }
   void set_texcoord(VH, const Vec2f&) override {}
@@ -101,12 +105,16 @@ class SoupImporter : public BaseImporter {
     if (v.idx() < 0 || static_cast<size_t>(v.idx()) >= out_.points.size()) return;
     if (out_.colors.size() < out_.points.size())
       out_.colors.resize(out_.points.size(), Eigen::Vector3d::Zero());
-    out_.colors[static_cast<size_t>(v.idx())] =
+    const size_t i = static_cast<size_t>(v.idx());
+    out_.colors[i] =
         Eigen::Vector3d(std::clamp(r, 0.0, 1.0), std::clamp(g, 0.0, 1.0), std::clamp(b, 0.0, 1.0));
-    ++colored_;
+    if (has_color_.size() <= i) has_color_.resize(out_.points.size(), false);
+    if (!has_color_[i]) ++colored_;
+    has_color_[i] = true;
   }
   RawMesh& out_;
-  size_t colored_ = 0;
+  std::vector<bool> has_color_;
+  size_t colored_ = 0;  // vertices that got a colour
 };
 
 // Counts the elements the header of an OFF/PLY file announces, to detect truncation

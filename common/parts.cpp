@@ -66,13 +66,15 @@ json segmentation_to_json(const Segmentation& seg) {
     for (const auto& m : p.matching_points)
       mps.push_back({{"source_vertex", m.source_vertex},
                      {"target_vertex", m.target_vertex},
-                     {"origin", m.origin}});
+                     {"origin", m.origin},
+                     {"cut", m.cut}});
     // Public interface: source_faces / target_faces (core and overlap together).
     parts.push_back({{"id", p.id},
                      {"source_faces", p.source.faces},
                      {"target_faces", p.target.faces},
                      {"source", side_to_json(p.source)},
                      {"target", side_to_json(p.target)},
+                     {"open_cut", p.open_cut},
                      {"matching_points", mps}});
   }
   json cuts = json::array();
@@ -80,7 +82,9 @@ json segmentation_to_json(const Segmentation& seg) {
     cuts.push_back({{"id", c.id},
                     {"source_node", c.source_node},
                     {"target_node", c.target_node},
-                    {"parts", {c.parts[0], c.parts[1]}}});
+                    {"parts", {c.parts[0], c.parts[1]}},
+                    {"source", {{"branch", c.source_branch}, {"t", c.source_t}}},
+                    {"target", {{"branch", c.target_branch}, {"t", c.target_t}}}});
   return {{"schema", schema_tag("parts", kPartsSchemaMajor)},
           {"source_mesh", {{"vertices", seg.source_vertices}, {"faces", seg.source_faces}}},
           {"target_mesh", {{"vertices", seg.target_vertices}, {"faces", seg.target_faces}}},
@@ -106,6 +110,7 @@ Segmentation segmentation_from_json(const json& doc, const std::string& path) {
       throw InvalidInputError(path, "parts[" + std::to_string(i) + "] has id " +
                                         std::to_string(p.id) + " (ids must be 0..n-1 in order)");
     const std::string where = "parts[" + std::to_string(i) + "]";
+    p.open_cut = pj.value("open_cut", -1);
     p.source = side_from_json(require_field(pj, path, "source"), path, where + ".source",
                               seg.source_vertices, seg.source_faces);
     p.target = side_from_json(require_field(pj, path, "target"), path, where + ".target",
@@ -115,6 +120,7 @@ Segmentation segmentation_from_json(const json& doc, const std::string& path) {
       mp.source_vertex = m.value("source_vertex", -1);
       mp.target_vertex = m.value("target_vertex", -1);
       mp.origin = m.value("origin", "auto");
+      mp.cut = m.value("cut", -1);
       if (mp.source_vertex < 0 || mp.source_vertex >= seg.source_vertices ||
           mp.target_vertex < 0 || mp.target_vertex >= seg.target_vertices)
         throw InvalidInputError(path, where + " has a matching point out of range");
@@ -127,6 +133,14 @@ Segmentation segmentation_from_json(const json& doc, const std::string& path) {
     c.id = cj.value("id", -1);
     c.source_node = cj.value("source_node", -1);
     c.target_node = cj.value("target_node", -1);
+    if (cj.contains("source") && cj["source"].is_object()) {
+      c.source_branch = cj["source"].value("branch", -1);
+      c.source_t = cj["source"].value("t", 0.0);
+    }
+    if (cj.contains("target") && cj["target"].is_object()) {
+      c.target_branch = cj["target"].value("branch", -1);
+      c.target_t = cj["target"].value("t", 0.0);
+    }
     const json& pr = require_array(cj, path, "parts");
     if (pr.size() != 2) throw InvalidInputError(path, "cut parts must be a pair");
     c.parts = {pr[0].get<int>(), pr[1].get<int>()};

@@ -35,6 +35,7 @@ struct MatchingPoint {
   int source_vertex = -1;
   int target_vertex = -1;
   std::string origin = "auto";  ///< "auto" or "user"
+  int cut = -1;                 ///< the cut whose loops they lie on (the part's open cut)
 };
 
 struct Part {
@@ -42,6 +43,7 @@ struct Part {
   PartSide source;
   PartSide target;
   std::vector<MatchingPoint> matching_points;  ///< 1 or 2, on the open loops
+  int open_cut = -1;  ///< the cut whose loops are open on both sides
 };
 
 /// Where a skeleton path was cut, on both skeletons.
@@ -50,6 +52,9 @@ struct SkeletonCut {
   int source_node = -1;
   int target_node = -1;
   std::array<int, 2> parts = {-1, -1};  ///< the two parts it separates
+  /// The exact cut point on each skeleton: branch id and arc length along it.
+  int source_branch = -1, target_branch = -1;
+  double source_t = 0, target_t = 0;
 };
 
 struct Segmentation {

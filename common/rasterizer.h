@@ -131,7 +131,7 @@ View named_view(const std::string& name);
 std::vector<View> parse_views(const std::string& comma_separated);
 
 struct RenderOptions {
-  int width = 800;   ///< whole image, all views
+  int width = 800;  ///< whole image, all views
   int height = 600;
   std::vector<View> views = {named_view("front")};
   /// Views are laid out in a grid of this many columns; 0: choose the column count that makes
@@ -146,7 +146,7 @@ struct RenderOptions {
   int supersample = 2;  ///< samples per pixel along x and y (1: no antialiasing)
   Eigen::Vector3d background = Eigen::Vector3d(1, 1, 1);
   bool transparent_background = false;  ///< background alpha 0 (PNG with alpha)
-  bool view_titles = false;  ///< write each view's name in its panel's top-left corner
+  bool view_titles = false;             ///< write each view's name in its panel's top-left corner
   Eigen::Vector3d title_color = Eigen::Vector3d(0.45, 0.45, 0.45);
   // Lighting (a directional light near the camera, slightly up-left).
   double ambient = 0.32;

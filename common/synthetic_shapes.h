@@ -50,7 +50,11 @@ struct SyntheticShape {
   /// belongs to limb l when limb_weights(i, l) >= 0.5 (it is the largest weight then).
   std::vector<int> vertex_limb;
   /// #V by #limbs skinning weights in [0,1], each row summing to at most 1 (the rest is the
-  /// body's weight): 1 on the limb, 0 on the body away from it, smooth across the joint.
+  /// body's weight): 1 on the limb, 0 on the body away from it, smooth across the joint (a
+  /// ramp along the limb axis where it leaves the body, a falloff away from the limb's tubes,
+  /// a hand-over between neighbouring limbs, then diffused over the surface by about the limb
+  /// radius so that posing does not fold the joints). For the capsule (no body) a band around
+  /// the middle keeps weights below 1/2 for both ends and is labelled -1.
   Eigen::MatrixXd limb_weights;
   /// The capsules whose smooth union is the surface (the exact ground-truth skeleton geometry).
   std::vector<SyntheticBone> bones;
@@ -107,7 +111,7 @@ struct QuadrupedOptions {
   double leg_spacing = 1.1;  ///< distance between front and hind hips along X
   double leg_length = 0.95;  ///< from the hip (inside the body) to the foot's cap centre
   double leg_radius = 0.1;
-  double neck_length = 0.7;  ///< from the front body cap centre to the head's back
+  double neck_length = 0.85;  ///< from the front body cap centre to the head's back
   double neck_radius = 0.13;
   double head_length = 0.3;  ///< between the head capsule's cap centres
   double head_radius = 0.2;
@@ -135,7 +139,8 @@ SyntheticShape make_quadruped(const QuadrupedOptions& options = QuadrupedOptions
 /// p_i with R_l = limb_rotations[l] about joints[l]. Connectivity, labels and weights are kept;
 /// tips and bones move with their limbs. limb_rotations: one per limb
 /// (rotation matrices); throws InvalidInputError("pose_shape", ...) otherwise.
-SyntheticShape pose_shape(const SyntheticShape& rest, const std::vector<Eigen::Matrix3d>& limb_rotations);
+SyntheticShape pose_shape(const SyntheticShape& rest,
+                          const std::vector<Eigen::Matrix3d>& limb_rotations);
 
 /// Re-poses a quadruped made by make_quadruped(rest_options): every limb rotates about its
 /// joint by the difference between new_pose and rest_options.pose. Vertex i <-> vertex i is the

@@ -1,0 +1,125 @@
+// Embedding a triangulated disk in the plane with its boundary fixed (thesis eqs. 3.1, 3.3):
+// every interior vertex is the weighted mean of its one-ring, sum_j w_ij (u_j - u_i) = 0, for
+// given positive edge weights (mean-value weights for the initial embedding, reweighted ones for
+// the stretch and mapping-error relaxation). With a convex boundary and positive weights the
+// result has no folded triangles (Tutte, Floater 2003).
+//
+// The sparsity pattern of the system depends only on the mesh, so DiskSolver analyses it once
+// and then only refactorises numerically (or reuses a previous factor as a preconditioner) for
+// every new set of weights.
+#pragma once
+
+#include <Eigen/Dense>
+#include <Eigen/Sparse>
+#include <Eigen/SparseLU>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/mean_value_weights.h"
+
+namespace xparam {
+
+/// Positions on the unit circle for a boundary loop, by arc length. `points`: #L by 3 loop
+/// vertex positions in loop order (the loop closes from the last back to the first).
+/// `anchors`: (loop index, angle in radians) pairs with strictly increasing loop indices and
+/// strictly increasing angles in [angle_0, angle_0 + 2 pi); between consecutive anchors (and
+/// from the last back around to the first) the angle is linear in arc length. With one anchor
+/// the whole loop is spread by arc length starting from it. Returns #L by 2, counter-clockwise
+/// in loop order. Throws AlgorithmError for an empty loop, a zero-length loop or bad anchors.
+Eigen::MatrixXd circle_by_arc_length(const Eigen::MatrixXd& points,
+                                     const std::vector<std::pair<int, double>>& anchors);
+
+/// How DiskSolver solves the interior system A u = b (A: #interior square, asymmetric).
+enum class DiskSolverKind {
+  /// Eigen SparseLU with COLAMD ordering: pattern analysed once, numeric LU every solve. Exact.
+  kSparseLU,
+  /// BiCGSTAB warm-started from the current positions, preconditioned by the SparseLU factor of
+  /// an earlier system; the factor is refreshed when an inner solve needs more than
+  /// `refresh_iterations` BiCGSTAB steps or fails. Converged to `tolerance`.
+  kBiCGSTABStaleLU,
+  /// The same with a SimplicialLDLT (AMD) factor of the symmetric part (A + A^T)/2 as the
+  /// preconditioner (cheaper factor, usually more steps).
+  kBiCGSTABStaleLDLT,
+};
+
+/// Parses "lu", "bicgstab-lu", "bicgstab-ldlt". Throws UsageError otherwise.
+DiskSolverKind disk_solver_kind_from_string(const std::string& name);
+std::string to_string(DiskSolverKind kind);
+
+struct DiskSolverOptions {
+  DiskSolverKind kind = DiskSolverKind::kBiCGSTABStaleLU;
+  /// Relative residual |b - A u| / |b| at which an iterative solve stops.
+  double tolerance = 1e-10;
+  /// Iterative kinds: refactorise when the previous solve needed more steps than this.
+  int refresh_iterations = 8;
+  /// Iterative kinds: give up (refactorise and solve directly with LU) after this many steps.
+  int max_iterations = 200;
+};
+
+/// Cumulative work counters.
+struct DiskSolverStats {
+  int solves = 0;
+  int factorizations = 0;
+  int iterations = 0;      ///< BiCGSTAB steps over all solves and both coordinates
+  int direct_fallbacks = 0;
+  double factor_seconds = 0;
+  double solve_seconds = 0;
+};
+
+class DiskSolver {
+ public:
+  /// Fixes the structure: `adjacency` the one-ring structure of the mesh (mesh_adjacency),
+  /// `boundary` the vertices whose positions are prescribed (every other vertex is solved for;
+  /// each must have at least one neighbour). Throws AlgorithmError on an empty or invalid set.
+  DiskSolver(const EdgeWeights& adjacency, const std::vector<int>& boundary,
+             const DiskSolverOptions& options = DiskSolverOptions());
+  ~DiskSolver();
+  DiskSolver(const DiskSolver&) = delete;
+  DiskSolver& operator=(const DiskSolver&) = delete;
+
+  /// Solves eq. 3.3 with `weights` (the same structure as `adjacency`; every weight of an
+  /// interior row must be finite and > 0, else AlgorithmError "DiskSolver: non-positive weight
+  /// ..."). uv: #V by 2; boundary rows are read, interior rows are the warm start on input and
+  /// the solution on output. Throws AlgorithmError if the system cannot be solved.
+  void solve(const EdgeWeights& weights, Eigen::MatrixXd& uv);
+
+  const DiskSolverStats& stats() const { return stats_; }
+  int num_interior() const { return static_cast<int>(interior_.size()); }
+
+ private:
+  void assemble(const EdgeWeights& weights, const Eigen::MatrixXd& uv);
+  void factorize();
+  bool iterate(int column, Eigen::VectorXd& x, int* steps);
+  Eigen::VectorXd precondition(const Eigen::VectorXd& r) const;
+
+  DiskSolverOptions options_;
+  int n_ = 0;
+  std::vector<int> interior_;      // interior index -> vertex
+  std::vector<int> row_of_;        // vertex -> interior index, -1 on the boundary
+  std::vector<int> value_index_;   // directed edge -> index into A_.valuePtr(), -1 if j fixed
+  std::vector<int> diag_index_;    // interior index -> index of the diagonal entry
+  std::vector<int> transpose_index_;  // value index -> value index of the transposed entry
+  Eigen::SparseMatrix<double> A_;  // column-major
+  Eigen::SparseMatrix<double> S_;  // symmetric part (LDLT kind)
+  Eigen::MatrixXd b_;              // #interior by 2
+  std::unique_ptr<Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>> lu_;
+  struct Ldlt;
+  std::unique_ptr<Ldlt> ldlt_;
+  bool analysed_ = false;
+  bool have_factor_ = false;
+  int last_steps_ = 0;
+  DiskSolverStats stats_;
+};
+
+/// Signed-area check of a 2D triangulation, relative to each triangle's size: with
+/// twice the signed area a and longest edge l, a triangle is degenerate when |a| <= 1e-14 l^2
+/// (or l = 0) and flipped when a < -1e-14 l^2. uv: #V by 2, F: #F by 3 (counter-clockwise).
+struct FlipCount {
+  int flipped = 0;
+  int degenerate = 0;
+  int total() const { return flipped + degenerate; }
+};
+FlipCount count_flips(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F);
+
+}  // namespace xparam

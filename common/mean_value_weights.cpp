@@ -1,0 +1,119 @@
+#include "common/mean_value_weights.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "common/errors.h"
+
+namespace xparam {
+namespace {
+
+Eigen::Vector3d row3(const Eigen::MatrixXd& V, int i) {
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (int k = 0; k < std::min<int>(3, static_cast<int>(V.cols())); ++k) p[k] = V(i, k);
+  return p;
+}
+
+// tan(theta/2) of the angle between a and b, capped.
+double half_angle_tangent(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double la,
+                          double lb) {
+  const double s = a.cross(b).norm();
+  const double c = la * lb + a.dot(b);
+  constexpr double kCap = 1e8;
+  if (c <= s / kCap) return kCap;
+  return s / c;
+}
+
+}  // namespace
+
+int EdgeWeights::find(int i, int j) const {
+  auto b = neighbor.begin() + offset[static_cast<size_t>(i)];
+  auto e = neighbor.begin() + offset[static_cast<size_t>(i) + 1];
+  auto it = std::lower_bound(b, e, j);
+  if (it == e || *it != j) return -1;
+  return static_cast<int>(it - neighbor.begin());
+}
+
+EdgeWeights mesh_adjacency(const Eigen::MatrixXi& F, int n) {
+  std::vector<std::vector<int>> adj(static_cast<size_t>(n));
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      if (a < 0 || a >= n || b < 0 || b >= n)
+        throw AlgorithmError("mesh_adjacency: face " + std::to_string(f) +
+                             " has a vertex index out of range");
+      adj[static_cast<size_t>(a)].push_back(b);
+      adj[static_cast<size_t>(b)].push_back(a);
+    }
+  EdgeWeights w;
+  w.offset.assign(static_cast<size_t>(n) + 1, 0);
+  for (int i = 0; i < n; ++i) {
+    auto& a = adj[static_cast<size_t>(i)];
+    std::sort(a.begin(), a.end());
+    a.erase(std::unique(a.begin(), a.end()), a.end());
+    w.offset[static_cast<size_t>(i) + 1] = w.offset[static_cast<size_t>(i)] + static_cast<int>(a.size());
+  }
+  w.neighbor.reserve(static_cast<size_t>(w.offset.back()));
+  for (const auto& a : adj) w.neighbor.insert(w.neighbor.end(), a.begin(), a.end());
+  w.weight.assign(w.neighbor.size(), 0.0);
+  w.reverse.assign(w.neighbor.size(), -1);
+  for (int i = 0; i < n; ++i)
+    for (int e = w.offset[static_cast<size_t>(i)]; e < w.offset[static_cast<size_t>(i) + 1]; ++e)
+      w.reverse[static_cast<size_t>(e)] = w.find(w.neighbor[static_cast<size_t>(e)], i);
+  return w;
+}
+
+EdgeWeights mean_value_weights(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+                               MeanValueReport* report, double floor_ratio) {
+  const int n = static_cast<int>(V.rows());
+  EdgeWeights w = mesh_adjacency(F, n);
+  MeanValueReport rep;
+  for (int f = 0; f < F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int i = F(f, k), j = F(f, (k + 1) % 3), l = F(f, (k + 2) % 3);
+      const Eigen::Vector3d pi = row3(V, i);
+      const Eigen::Vector3d a = row3(V, j) - pi, b = row3(V, l) - pi;
+      const double la = a.norm(), lb = b.norm();
+      if (!(la > 0) || !(lb > 0) || !std::isfinite(la) || !std::isfinite(lb)) {
+        ++rep.skipped_corners;
+        continue;
+      }
+      const double t = half_angle_tangent(a, b, la, lb);
+      w.weight[static_cast<size_t>(w.find(i, j))] += t / la;
+      w.weight[static_cast<size_t>(w.find(i, l))] += t / lb;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const int b = w.offset[static_cast<size_t>(i)], e = w.offset[static_cast<size_t>(i) + 1];
+    double wmax = 0;
+    for (int k = b; k < e; ++k)
+      if (std::isfinite(w.weight[static_cast<size_t>(k)]))
+        wmax = std::max(wmax, w.weight[static_cast<size_t>(k)]);
+    const double floor = wmax > 0 ? wmax * floor_ratio : 1.0;
+    for (int k = b; k < e; ++k) {
+      double& x = w.weight[static_cast<size_t>(k)];
+      if (!std::isfinite(x) || !(x >= floor)) {
+        x = floor;
+        ++rep.floored_weights;
+      }
+    }
+  }
+  if (report) *report = rep;
+  return w;
+}
+
+void normalize_rows(EdgeWeights& w) {
+  for (int i = 0; i < w.num_vertices(); ++i) {
+    const int b = w.offset[static_cast<size_t>(i)], e = w.offset[static_cast<size_t>(i) + 1];
+    double s = 0;
+    for (int k = b; k < e; ++k) s += w.weight[static_cast<size_t>(k)];
+    if (b == e) continue;
+    if (!(s > 0) || !std::isfinite(s))
+      throw AlgorithmError("normalize_rows: row " + std::to_string(i) +
+                           " has a non-positive or non-finite weight sum");
+    for (int k = b; k < e; ++k) w.weight[static_cast<size_t>(k)] /= s;
+  }
+}
+
+}  // namespace xparam

@@ -1,0 +1,351 @@
+#include "evaluate.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "common/aabb_tree.h"
+#include "common/errors.h"
+#include "common/log.h"
+
+namespace xparam {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// An image triangle is degenerate when its area is below this fraction of the (scaled) source
+/// triangle's area (sigma1 * sigma2 < 1e-12), a source triangle when its area is below this
+/// fraction of the mean source face area.
+constexpr double kDegenerateArea = 1e-12;
+
+// Linear-interpolation percentile (numpy's default) of sorted values.
+double percentile_sorted(const std::vector<double>& s, double q) {
+  if (s.empty()) return kNaN;
+  const double pos = q * static_cast<double>(s.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, s.size() - 1);
+  return s[lo] + (pos - static_cast<double>(lo)) * (s[hi] - s[lo]);
+}
+
+json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
+
+// Singular values (sigma1 >= sigma2 >= 0) of a 2x2 matrix [[a, b], [c, d]].
+void singular_values_2x2(double a, double b, double c, double d, double& s1, double& s2) {
+  const double e = 0.5 * (a + d), f = 0.5 * (a - d), g = 0.5 * (c + b), h = 0.5 * (c - b);
+  const double q = std::hypot(e, h), r = std::hypot(f, g);
+  s1 = q + r;
+  s2 = std::abs(q - r);
+}
+
+// Triangle (x0, x1, x2) in its own 2D frame: columns (x1 - x0, x2 - x0) as a 2x2 matrix.
+Eigen::Matrix2d frame_2d(const Eigen::Vector3d& x0, const Eigen::Vector3d& x1,
+                         const Eigen::Vector3d& x2) {
+  const Eigen::Vector3d e1 = x1 - x0, e2 = x2 - x0;
+  const double l1 = e1.norm();
+  const Eigen::Vector3d u = e1 / l1;
+  const Eigen::Vector3d w = (e2 - e2.dot(u) * u);
+  Eigen::Matrix2d m;
+  m << l1, e2.dot(u), 0.0, w.norm();
+  return m;
+}
+
+// Seeded subset of k indices of [0, n), ascending (partial Fisher-Yates on mt19937_64, whose
+// output sequence is fixed by the C++ standard).
+std::vector<int> sample_indices(int n, int k, int seed) {
+  std::vector<int> idx(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) idx[static_cast<size_t>(i)] = i;
+  if (k <= 0 || k >= n) return idx;
+  std::mt19937_64 rng(static_cast<uint64_t>(static_cast<int64_t>(seed)));
+  for (int i = 0; i < k; ++i) {
+    const uint64_t r = rng() % static_cast<uint64_t>(n - i);
+    std::swap(idx[static_cast<size_t>(i)], idx[static_cast<size_t>(i) + r]);
+  }
+  idx.resize(static_cast<size_t>(k));
+  std::sort(idx.begin(), idx.end());
+  return idx;
+}
+
+}  // namespace
+
+json summary_statistics(std::vector<double> values, const std::vector<double>* weights) {
+  json j;
+  j["count"] = values.size();
+  double sum = 0.0, wsum = 0.0, wtot = 0.0;
+  for (size_t i = 0; i < values.size(); ++i) {
+    sum += values[i];
+    if (weights) {
+      wsum += (*weights)[i] * values[i];
+      wtot += (*weights)[i];
+    }
+  }
+  const double mean = values.empty() ? kNaN : sum / static_cast<double>(values.size());
+  std::sort(values.begin(), values.end());
+  j["mean"] = number_or_null(mean);
+  j["median"] = number_or_null(percentile_sorted(values, 0.5));
+  j["p95"] = number_or_null(percentile_sorted(values, 0.95));
+  j["max"] = number_or_null(values.empty() ? kNaN : values.back());
+  if (weights) j["area_weighted_mean"] = number_or_null(wtot > 0.0 ? wsum / wtot : kNaN);
+  return j;
+}
+
+GroundTruth ground_truth_from_map(const SurfaceMap& map, const std::string& format) {
+  GroundTruth gt;
+  gt.format = format;
+  for (int i = 0; i < map.size(); ++i) {
+    const size_t s = static_cast<size_t>(i);
+    if (map.target_face[s] < 0) {
+      ++gt.skipped;
+      continue;
+    }
+    gt.source_vertex.push_back(i);
+    gt.target.push_back(SurfacePoint{map.target_face[s], map.bary[s]});
+  }
+  return gt;
+}
+
+EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, const Mesh& target,
+                            const SurfaceMap& map, const GroundTruth* gt,
+                            const std::vector<int>* face_part) {
+  const int nv = source.num_vertices(), nf = source.num_faces();
+  if (map.size() != nv)
+    throw AlgorithmError("run_evaluate: map has " + std::to_string(map.size()) +
+                         " entries for a source mesh with " + std::to_string(nv) + " vertices");
+  EvaluateResult res;
+  json& m = res.metrics;
+  m["source_vertices"] = nv;
+  m["source_faces"] = nf;
+  m["target_vertices"] = target.num_vertices();
+  m["target_faces"] = target.num_faces();
+  Stopwatch sw;
+
+  // --- Images and coverage -------------------------------------------------------------------
+  const double tol = opt.surface_tolerance * bbox_diagonal(target);
+  const AabbTree tree(target);
+  std::vector<Eigen::Vector3d> image(static_cast<size_t>(nv), Eigen::Vector3d::Zero());
+  std::vector<char> mapped(static_cast<size_t>(nv), 0);
+  res.covered.assign(static_cast<size_t>(nv), 0);
+  int covered = 0, unmapped = 0, off_surface = 0, inconsistent = 0;
+  for (int i = 0; i < nv; ++i) {
+    const size_t s = static_cast<size_t>(i);
+    const int f = map.target_face[s];
+    if (f < 0 || f >= target.num_faces() || !map.bary[s].allFinite()) {
+      ++unmapped;
+      continue;
+    }
+    mapped[s] = 1;
+    image[s] = surface_point_position(target, f, map.bary[s]);
+    bool ok = true;
+    if (!map.position[s].allFinite() || (map.position[s] - image[s]).norm() > tol) {
+      ok = false;  // the stored position is not the point (face, bary) describes
+      ++inconsistent;
+    } else if (map.bary[s].minCoeff() < 0.0 &&
+               std::sqrt(tree.closest_point(image[s], f).sq_distance) > tol) {
+      ok = false;  // outside its triangle and off the surface
+      ++off_surface;
+    }
+    res.covered[s] = ok;
+    covered += ok;
+  }
+  m["coverage"] = nv ? static_cast<double>(covered) / nv : 0.0;
+  m["covered_vertices"] = covered;
+  m["coverage_failures"] = {{"unmapped", unmapped},
+                            {"off_surface", off_surface},
+                            {"inconsistent_position", inconsistent}};
+
+  // --- Flips and distortion --------------------------------------------------------------------
+  const double area_s = surface_area(source), area_t = surface_area(target);
+  const double scale = area_s > 0.0 ? std::sqrt(area_t / area_s) : 1.0;
+  const double min_source_area = kDegenerateArea * (nf ? area_s / nf : 0.0);
+  Eigen::MatrixXd tnormal(target.num_faces(), 3);
+  for (int f = 0; f < target.num_faces(); ++f) {
+    const Eigen::Vector3d a = target.V.row(target.F(f, 0)), b = target.V.row(target.F(f, 1)),
+                          c = target.V.row(target.F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    const double len = n.norm();
+    tnormal.row(f) = len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+  }
+  res.flipped.assign(static_cast<size_t>(nf), 0);
+  res.degenerate.assign(static_cast<size_t>(nf), 0);
+  res.sigma1.assign(static_cast<size_t>(nf), kNaN);
+  res.sigma2.assign(static_cast<size_t>(nf), kNaN);
+  std::vector<double> l2, area_d, conformal, dirichlet, weight;
+  int flipped = 0, degenerate = 0, degenerate_source = 0, unmapped_faces = 0;
+  for (int f = 0; f < nf; ++f) {
+    const size_t fs = static_cast<size_t>(f);
+    const int v[3] = {source.F(f, 0), source.F(f, 1), source.F(f, 2)};
+    if (!mapped[static_cast<size_t>(v[0])] || !mapped[static_cast<size_t>(v[1])] ||
+        !mapped[static_cast<size_t>(v[2])]) {
+      ++unmapped_faces;
+      continue;
+    }
+    const Eigen::Vector3d x0 = scale * source.V.row(v[0]).transpose(),
+                          x1 = scale * source.V.row(v[1]).transpose(),
+                          x2 = scale * source.V.row(v[2]).transpose();
+    const double a_src = 0.5 * (x1 - x0).cross(x2 - x0).norm();
+    if (!(a_src > min_source_area * scale * scale)) {
+      ++degenerate_source;
+      res.degenerate[fs] = 1;
+      continue;
+    }
+    const Eigen::Vector3d& p0 = image[static_cast<size_t>(v[0])];
+    const Eigen::Vector3d& p1 = image[static_cast<size_t>(v[1])];
+    const Eigen::Vector3d& p2 = image[static_cast<size_t>(v[2])];
+    const Eigen::Vector3d n_img = (p1 - p0).cross(p2 - p0);
+    const double a_img = 0.5 * n_img.norm();
+    if (!(a_img > kDegenerateArea * a_src) || !((p1 - p0).norm() > 0.0)) {
+      ++degenerate;
+      res.degenerate[fs] = 1;
+      continue;
+    }
+    // Target normal at the image: that of the target face closest to the image centroid. (The
+    // faces hit by the three corners are a poor reference in creases: with the identity map
+    // between two poses they disagree with the image triangle -- its own target face -- on a
+    // few dozen faces of a TOSCA horse.)
+    const ClosestPoint cp =
+        tree.closest_point((p0 + p1 + p2) / 3.0, map.target_face[static_cast<size_t>(v[0])]);
+    const Eigen::Vector3d ref = tnormal.row(cp.face).transpose();
+    if (n_img.dot(ref) < 0.0) {
+      res.flipped[fs] = 1;
+      ++flipped;
+    }
+    const Eigen::Matrix2d Q = frame_2d(x0, x1, x2), P = frame_2d(p0, p1, p2);
+    const Eigen::Matrix2d J = P * Q.inverse();
+    double s1, s2;
+    singular_values_2x2(J(0, 0), J(0, 1), J(1, 0), J(1, 1), s1, s2);
+    if (!(s2 > 0.0) || !std::isfinite(s1)) {
+      ++degenerate;
+      res.degenerate[fs] = 1;
+      continue;
+    }
+    res.sigma1[fs] = s1;
+    res.sigma2[fs] = s2;
+    l2.push_back(std::sqrt(0.5 * (s1 * s1 + s2 * s2)));
+    area_d.push_back(s1 * s2);
+    conformal.push_back(s1 / s2);
+    dirichlet.push_back(s1 * s1 + s2 * s2 + 1.0 / (s1 * s1) + 1.0 / (s2 * s2));
+    weight.push_back(a_src);
+  }
+  m["flipped_count"] = flipped;
+  m["flipped_fraction"] = nf ? static_cast<double>(flipped) / nf : 0.0;
+  m["degenerate_count"] = degenerate;
+  m["degenerate_source_faces"] = degenerate_source;
+  m["unmapped_faces"] = unmapped_faces;
+  m["distortion"] = {{"scale", scale},
+                     {"triangles", l2.size()},
+                     {"l2_stretch", summary_statistics(l2, &weight)},
+                     {"area", summary_statistics(area_d, &weight)},
+                     {"conformal", summary_statistics(conformal, &weight)},
+                     {"symmetric_dirichlet", summary_statistics(dirichlet, &weight)}};
+  log_verbose("coverage, flips, distortion: " + std::to_string(sw.seconds()) + " s");
+
+  // --- Seams -----------------------------------------------------------------------------------
+  if (face_part) {
+    if (static_cast<int>(face_part->size()) != nf)
+      throw AlgorithmError("run_evaluate: face_part has the wrong size");
+    // Each undirected edge once, with its two faces.
+    std::vector<std::array<int, 4>> edges;  // a, b, face, face
+    edges.reserve(static_cast<size_t>(3 * nf));
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = source.F(f, k), b = source.F(f, (k + 1) % 3);
+        edges.push_back({std::min(a, b), std::max(a, b), f, -1});
+      }
+    std::sort(edges.begin(), edges.end());
+    std::vector<double> boundary, interior;
+    for (size_t i = 0; i + 1 < edges.size(); ++i) {
+      if (edges[i][0] != edges[i + 1][0] || edges[i][1] != edges[i + 1][1]) continue;
+      const int pa = (*face_part)[static_cast<size_t>(edges[i][2])];
+      const int pb = (*face_part)[static_cast<size_t>(edges[i + 1][2])];
+      const size_t a = static_cast<size_t>(edges[i][0]), b = static_cast<size_t>(edges[i][1]);
+      ++i;
+      if (pa < 0 || pb < 0 || !mapped[a] || !mapped[b]) continue;
+      const double ls =
+          scale * (source.V.row(static_cast<int>(a)) - source.V.row(static_cast<int>(b))).norm();
+      if (!(ls > 0.0)) continue;
+      const double ratio = (image[a] - image[b]).norm() / ls;
+      (pa == pb ? interior : boundary).push_back(ratio);
+    }
+    std::sort(boundary.begin(), boundary.end());
+    std::sort(interior.begin(), interior.end());
+    const double bp = percentile_sorted(boundary, 0.99), ip = percentile_sorted(interior, 0.99);
+    m["seams"] = {{"boundary_edges", boundary.size()},
+                  {"interior_edges", interior.size()},
+                  {"boundary_p99", number_or_null(bp)},
+                  {"interior_p99", number_or_null(ip)},
+                  {"boundary_median", number_or_null(percentile_sorted(boundary, 0.5))},
+                  {"interior_median", number_or_null(percentile_sorted(interior, 0.5))},
+                  {"ratio", number_or_null(ip > 0.0 ? bp / ip : kNaN)}};
+  }
+
+  // --- Ground truth ----------------------------------------------------------------------------
+  if (gt) {
+    Stopwatch gsw;
+    const double norm = std::sqrt(area_t);
+    const std::vector<int> chosen = sample_indices(gt->size(), opt.samples, opt.seed);
+    std::vector<std::pair<SurfacePoint, SurfacePoint>> pairs;
+    int gt_unmapped = 0;
+    for (int k : chosen) {
+      const int v = gt->source_vertex[static_cast<size_t>(k)];
+      if (v < 0 || v >= nv || !mapped[static_cast<size_t>(v)]) {
+        ++gt_unmapped;
+        continue;
+      }
+      res.evaluated.push_back(k);
+      pairs.push_back(
+          {gt->target[static_cast<size_t>(k)], SurfacePoint{map.target_face[static_cast<size_t>(v)],
+                                                            map.bary[static_cast<size_t>(v)]}});
+    }
+    std::vector<double> dist(pairs.size());
+    GeodesicStats stats;
+    if (opt.euclidean) {
+      for (size_t k = 0; k < pairs.size(); ++k)
+        dist[k] = (surface_point_position(target, pairs[k].first.face, pairs[k].first.bary) -
+                   surface_point_position(target, pairs[k].second.face, pairs[k].second.bary))
+                      .norm();
+    } else if (!pairs.empty()) {
+      GeodesicOptions go;
+      go.heat_time_factor = opt.heat_time;
+      go.steiner_points = opt.steiner_points;
+      go.near_radius = opt.near_radius;
+      go.threads = opt.threads;
+      Stopwatch fsw;
+      const GeodesicDistance geo(target, go);
+      log_verbose("geodesic set-up (factorisations): " + std::to_string(fsw.seconds()) + " s");
+      dist = geo.pair_distances(pairs, &stats);
+    }
+    res.errors.resize(dist.size());
+    for (size_t k = 0; k < dist.size(); ++k) res.errors[k] = dist[k] / norm;
+    json g = summary_statistics(res.errors);
+    g.erase("count");
+    g["format"] = gt->format;
+    g["distance"] = opt.euclidean ? "euclidean" : "geodesic";
+    g["normalisation"] = norm;
+    g["pairs"] = gt->size();
+    g["evaluated"] = res.errors.size();
+    g["skipped"] = gt->skipped;
+    g["unmapped"] = gt_unmapped;
+    json curve = json::array();
+    std::vector<double> sorted = res.errors;
+    std::sort(sorted.begin(), sorted.end());
+    for (int t = 0; t <= 25; ++t) {
+      const double thr = t / 100.0;
+      const size_t below =
+          static_cast<size_t>(std::upper_bound(sorted.begin(), sorted.end(), thr) - sorted.begin());
+      curve.push_back({thr, sorted.empty() ? 0.0 : static_cast<double>(below) / sorted.size()});
+    }
+    g["curve"] = curve;
+    if (!opt.euclidean)
+      g["geodesic"] = {{"steiner_pairs", stats.steiner_pairs},
+                       {"heat_pairs", stats.heat_pairs},
+                       {"heat_solves", stats.heat_solves}};
+    m["ground_truth"] = g;
+    log_info("ground truth: " + std::to_string(res.errors.size()) + " pairs (" +
+             std::to_string(stats.steiner_pairs) + " Steiner, " + std::to_string(stats.heat_pairs) +
+             " heat in " + std::to_string(stats.heat_solves) + " solves) in " +
+             std::to_string(gsw.seconds()) + " s");
+  }
+  return res;
+}
+
+}  // namespace xparam

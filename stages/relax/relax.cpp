@@ -1,0 +1,411 @@
+#include "relax.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <functional>
+#include <iomanip>
+#include <sstream>
+#include <thread>
+#include <cstdio>
+#include <cstdlib>
+
+#include "common/disk_embedding.h"
+#include "common/errors.h"
+#include "common/l2_stretch.h"
+#include "common/locate_in_triangulation.h"
+#include "common/log.h"
+#include "common/mean_value_weights.h"
+
+namespace xparam {
+namespace {
+
+// Runs work(k) for k = 0..n-1 on `threads` threads; rethrows the exception of the lowest k that
+// failed, so errors do not depend on scheduling.
+void parallel_for_parts(int n, int threads, const std::function<void(int)>& work) {
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(std::max(n, 0)));
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (int k = next++; k < n; k = next++) {
+      try {
+        work(k);
+      } catch (...) {
+        errors[static_cast<size_t>(k)] = std::current_exception();
+      }
+    }
+  };
+  const int t = std::max(1, std::min(threads, n));
+  if (t == 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < t; ++i) pool.emplace_back(worker);
+    for (auto& th : pool) th.join();
+  }
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+std::string fmt(double x, int precision = 4) {
+  std::ostringstream os;
+  os << std::setprecision(precision) << x;
+  return os.str();
+}
+
+// The state of the source disk that the reweighting and the energy need.
+struct Evaluation {
+  std::vector<PointLocation> where;  // per source local vertex, in the target disk
+  Eigen::MatrixXd p2;                // #n by 3 target-skeleton points of the images
+  StretchResult stretch;
+  double M = 1;                      // inlier mean of the vertex stretch
+  double mapping_error = 0;          // mean e_i over real vertices
+  double mean_stretch_ratio = 0;     // mean sigma_i / M_0 over real vertices
+};
+
+}  // namespace
+
+double interquartile_inlier_mean(std::vector<double> v) {
+  if (v.empty()) return 1.0;
+  std::sort(v.begin(), v.end());
+  auto quantile = [&](double q) {
+    const double pos = q * static_cast<double>(v.size() - 1);
+    const size_t lo = static_cast<size_t>(std::floor(pos));
+    const size_t hi = std::min(lo + 1, v.size() - 1);
+    return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+  };
+  const double q1 = quantile(0.25), q3 = quantile(0.75), iqr = q3 - q1;
+  const double lo = q1 - 1.5 * iqr, hi = q3 + 1.5 * iqr;
+  double s = 0;
+  size_t c = 0;
+  for (double x : v)
+    if (x >= lo && x <= hi) {
+      s += x;
+      ++c;
+    }
+  return c > 0 ? s / static_cast<double>(c) : 1.0;
+}
+
+PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::string& label,
+                   RelaxTrace* trace) {
+  Stopwatch total;
+  const PartMesh& S = in.source;
+  const PartMesh& T = in.target;
+  const int n = S.num_vertices();
+  const Eigen::MatrixXi& FS = S.mesh.F;
+  const Eigen::MatrixXi& FT = T.mesh.F;
+  if (in.source_uv.rows() != n || in.goal.rows() != n ||
+      in.target_uv.rows() != T.num_vertices() ||
+      in.target_skeleton_points.rows() != T.num_vertices())
+    throw AlgorithmError("relax_part: " + label + ": input sizes do not match the part meshes");
+  if (!(in.D > 0)) throw AlgorithmError("relax_part: " + label + ": D must be positive");
+  const double wm = o.mapping_weight, ws = o.stretch_weight;
+  const double invD = 1.0 / in.D;
+
+  // w^0: mean-value weights of the embedded source disk (2D): they reproduce it exactly.
+  MeanValueReport mvr;
+  EdgeWeights w = mean_value_weights(in.source_uv, FS, &mvr);
+  normalize_rows(w);
+  std::vector<char> fixed(static_cast<size_t>(n), 0);
+  for (int c : S.circle) fixed[static_cast<size_t>(c)] = 1;
+  DiskSolverOptions so;
+  so.kind = disk_solver_kind_from_string(o.solver);
+  DiskSolver solver(w, S.circle, so);
+  TriangleLocator locator(in.target_uv, FT);
+  std::vector<int> hint(static_cast<size_t>(n), -1);
+  double locate_seconds = 0;
+  double M0 = 1;
+
+  auto evaluate = [&](const Eigen::MatrixXd& uv) {
+    Evaluation ev;
+    Stopwatch sw;
+    ev.where.resize(static_cast<size_t>(n));
+    ev.p2.resize(n, 3);
+    for (int i = 0; i < n; ++i) {
+      const PointLocation loc = locator.locate(uv.row(i).transpose(), hint[static_cast<size_t>(i)]);
+      hint[static_cast<size_t>(i)] = loc.face;
+      ev.where[static_cast<size_t>(i)] = loc;
+      Eigen::Vector3d p = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k) p += loc.bary[k] * in.target_skeleton_points.row(FT(loc.face, k)).transpose();
+      ev.p2.row(i) = p.transpose();
+    }
+    locate_seconds += sw.seconds();
+    ev.stretch = l2_stretch(S.mesh.V, uv, FS);
+    ev.M = interquartile_inlier_mean(std::vector<double>(ev.stretch.vertex.data(),
+                                                         ev.stretch.vertex.data() + n));
+    if (!(ev.M > 0)) ev.M = 1;
+    double em = 0, es = 0;
+    for (int i = 0; i < S.num_real_vertices; ++i) {
+      em += (in.goal.row(i) - ev.p2.row(i)).norm() * invD;
+      es += ev.stretch.vertex[i];
+    }
+    const double nr = std::max(1, S.num_real_vertices);
+    ev.mapping_error = em / nr;
+    ev.mean_stretch_ratio = es / nr;  // divided by M0 by the caller
+    return ev;
+  };
+  auto energy = [&](const Evaluation& ev) {
+    return wm * ev.mapping_error + ws * ev.mean_stretch_ratio / M0;
+  };
+
+  Eigen::MatrixXd uv = in.source_uv;
+  // Re-solve once with w^0 so that uv is exactly the solver's fixed point (removes the tiny
+  // difference between the stored embedding and the solution for its own weights).
+  solver.solve(w, uv);
+  Evaluation ev = evaluate(uv);
+  M0 = ev.M;
+  PartMapStats st;
+  st.mapping_error_initial = ev.mapping_error;
+  st.stretch_initial = ev.stretch.l2;
+  double E = energy(ev);
+  st.energy_initial = E;
+  st.stop_reason = "iteration cap";
+  if (trace) {
+    trace->mapping_error.push_back(ev.mapping_error);
+    trace->stretch.push_back(ev.stretch.l2);
+    trace->energy.push_back(E);
+    trace->max_displacement.push_back(0);
+    trace->flips.push_back(count_flips(uv, FS).total());
+  }
+  Progress progress("relax " + label);
+  const bool verbose = log_level() >= LogLevel::kVerbose;
+  int floored = 0;
+  for (int it = 1; it <= o.max_iterations; ++it) {
+    // eq. 3.8 on every interior row, then eq. 3.6, then the floor.
+    for (int i = 0; i < n; ++i) {
+      if (fixed[static_cast<size_t>(i)]) continue;
+      const int b = w.offset[static_cast<size_t>(i)], e = w.offset[static_cast<size_t>(i) + 1];
+      double wmax = 0;
+      for (int q = b; q < e; ++q) {
+        const int j = w.neighbor[static_cast<size_t>(q)];
+        const double Em = (in.goal.row(i) - ev.p2.row(j)).norm() * invD;
+        const double Es = ev.stretch.vertex[j] / ev.M;
+        const double den = wm * Em + ws * Es;
+        if (!(den > 0) || !std::isfinite(den))
+          throw AlgorithmError("relax_part: " + label + ": reweighting denominator " + fmt(den) +
+                               " is not positive on edge (" + std::to_string(i) + ", " +
+                               std::to_string(j) + ") in iteration " + std::to_string(it));
+        double& x = w.weight[static_cast<size_t>(q)];
+        x /= den;
+        wmax = std::max(wmax, x);
+      }
+      double sum = 0;
+      const double floor = wmax * o.weight_floor;
+      for (int q = b; q < e; ++q) {
+        double& x = w.weight[static_cast<size_t>(q)];
+        if (x < floor) {
+          x = floor;
+          ++floored;
+        }
+        sum += x;
+      }
+      for (int q = b; q < e; ++q) {
+        double& x = w.weight[static_cast<size_t>(q)];
+        x /= sum;
+        if (!(x > 0) || !std::isfinite(x))
+          throw AlgorithmError("relax_part: " + label + ": weight of edge (" + std::to_string(i) +
+                               ", " + std::to_string(w.neighbor[static_cast<size_t>(q)]) +
+                               ") is not positive in iteration " + std::to_string(it));
+      }
+    }
+    Eigen::MatrixXd uv2 = uv;
+    solver.solve(w, uv2);
+    const FlipCount fc = count_flips(uv2, FS);
+    if (trace) trace->flips.push_back(fc.total());
+    if (fc.total() > 0) {
+      log_warning(label + ": iteration " + std::to_string(it) + " folded " +
+                  std::to_string(fc.total()) + " triangles (numerical); undone, stopping");
+      st.stop_reason = "iteration " + std::to_string(it) + " folded the disk (undone)";
+      break;
+    }
+    Eigen::Index arg;
+    const double disp = (uv2 - uv).rowwise().norm().maxCoeff(&arg);
+    if (std::getenv("XPARAM_DEBUG"))
+      std::fprintf(stderr, "it %d: max disp %g at %ld r=%g sigma=%g M=%g nb=%d\n", it, disp, (long)arg,
+                   uv2.row(arg).norm(), ev.stretch.vertex[arg], ev.M,
+                   w.offset[arg + 1] - w.offset[arg]);
+    uv = std::move(uv2);
+    ev = evaluate(uv);
+    const double E2 = energy(ev);
+    const double rel = std::abs(E2 - E) / std::max(std::abs(E), 1e-300);
+    E = E2;
+    st.iterations = it;
+    st.max_displacement_last = disp;
+    if (trace) {
+      trace->mapping_error.push_back(ev.mapping_error);
+      trace->stretch.push_back(ev.stretch.l2);
+      trace->energy.push_back(E);
+      trace->max_displacement.push_back(disp);
+    }
+    progress.update(it,
+                    "mean mapping error " + fmt(ev.mapping_error) + ", mean stretch " +
+                        fmt(ev.mean_stretch_ratio / M0) + " (L2 " + fmt(ev.stretch.l2) +
+                        "), max displacement " + fmt(disp, 3) +
+                        (verbose ? ", flips " + std::to_string(fc.total()) : std::string()),
+                    verbose);
+    if (disp < o.displacement_tolerance && rel < o.energy_tolerance) {
+      st.converged = true;
+      st.stop_reason = "converged (max displacement " + fmt(disp, 3) + ", energy change " +
+                       fmt(rel, 3) + ")";
+      break;
+    }
+  }
+  st.mapping_error_final = ev.mapping_error;
+  st.stretch_final = ev.stretch.l2;
+  st.energy_final = E;
+  st.floored_weights = floored;
+  const FlipCount fc = count_flips(uv, FS);
+  st.flipped = fc.flipped;
+  st.degenerate = fc.degenerate;
+
+  PartMap pm;
+  pm.vertices = S.global_vertex;
+  pm.uv = uv;
+  pm.target_vertices = T.global_vertex;
+  pm.target_faces = FT;
+  pm.point.resize(n, 3);
+  for (int i = 0; i < n; ++i) {
+    const PointLocation& loc = ev.where[static_cast<size_t>(i)];
+    pm.local_face.push_back(loc.face);
+    pm.target_face.push_back(T.global_face[static_cast<size_t>(loc.face)]);
+    pm.bary.push_back(loc.bary);
+    pm.outside.push_back(loc.inside ? 0.0 : loc.distance);
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) p += loc.bary[k] * T.mesh.V.row(FT(loc.face, k)).transpose();
+    pm.point.row(i) = p.transpose();
+    if (i < S.num_real_vertices) {
+      if (!loc.inside) ++st.outside_vertices;
+      if (pm.target_face.back() < 0) ++st.temporary_images;
+    }
+  }
+  pm.stats = st;
+  if (trace) {
+    trace->seconds_solve = solver.stats().factor_seconds + solver.stats().solve_seconds;
+    trace->seconds_locate = locate_seconds;
+    trace->seconds_total = total.seconds();
+    trace->factorizations = solver.stats().factorizations;
+    trace->solver_iterations = solver.stats().iterations;
+  }
+  log_verbose(label + ": " + std::to_string(n) + " source vertices, " +
+              std::to_string(solver.stats().factorizations) + " factorizations, " +
+              std::to_string(solver.stats().iterations) + " BiCGSTAB steps, solve " +
+              fmt(solver.stats().factor_seconds + solver.stats().solve_seconds, 3) +
+              " s, locate " + fmt(locate_seconds, 3) + " s, total " + fmt(total.seconds(), 3) +
+              " s");
+  return pm;
+}
+
+std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embedding& emb,
+                                          const Mesh& source, const Mesh& target,
+                                          const Skeleton& ssk, const Skeleton& tsk,
+                                          const SkeletonMatch& match, const RelaxFiles& files) {
+  auto counts = [](const Mesh& m) {
+    return std::to_string(m.num_vertices()) + " vertices and " + std::to_string(m.num_faces()) +
+           " faces";
+  };
+  if (seg.source_vertices != source.num_vertices() || seg.source_faces != source.num_faces())
+    throw InvalidInputError(files.parts, "was made for a different source mesh (it has " +
+                                             counts(source) + ")");
+  if (seg.target_vertices != target.num_vertices() || seg.target_faces != target.num_faces())
+    throw InvalidInputError(files.parts, "was made for a different target mesh (it has " +
+                                             counts(target) + ")");
+  if (emb.source_vertices != source.num_vertices() || emb.source_faces != source.num_faces() ||
+      emb.target_vertices != target.num_vertices() || emb.target_faces != target.num_faces())
+    throw InvalidInputError(files.embedding, "was made for different meshes");
+  if (emb.parts.size() != seg.parts.size())
+    throw InvalidInputError(files.embedding, "has " + std::to_string(emb.parts.size()) +
+                                                 " parts, " + files.parts + " has " +
+                                                 std::to_string(seg.parts.size()));
+  if (ssk.mesh_vertices != source.num_vertices() ||
+      static_cast<int>(ssk.vertex_coord.size()) != source.num_vertices())
+    throw InvalidInputError(files.source_skeleton, "was made for a different source mesh (" +
+                                                       std::to_string(ssk.mesh_vertices) +
+                                                       " vertices)");
+  if (tsk.mesh_vertices != target.num_vertices() ||
+      static_cast<int>(tsk.vertex_coord.size()) != target.num_vertices())
+    throw InvalidInputError(files.target_skeleton, "was made for a different target mesh (" +
+                                                       std::to_string(tsk.mesh_vertices) +
+                                                       " vertices)");
+  if (!(tsk.D > 0))
+    throw InvalidInputError(files.target_skeleton, "has a non-positive skeleton length D");
+  if (match.source_to_target.size() != ssk.nodes.size())
+    throw InvalidInputError(files.match, "does not map every source skeleton node");
+  // Per source vertex: where its skeleton coordinate lands on the target skeleton.
+  std::vector<Eigen::Vector3d> goal_global(static_cast<size_t>(source.num_vertices()));
+  for (int v = 0; v < source.num_vertices(); ++v)
+    goal_global[static_cast<size_t>(v)] =
+        map_source_coordinate(match, ssk, ssk.vertex_coord[static_cast<size_t>(v)]);
+
+  std::vector<RelaxPartInput> out(seg.parts.size());
+  for (size_t k = 0; k < seg.parts.size(); ++k) {
+    const Part& p = seg.parts[k];
+    const EmbeddedPart& ep = emb.parts[k];
+    RelaxPartInput& in = out[k];
+    const std::string where = "part " + std::to_string(k);
+    in.source = build_part_mesh(source, p.source, files.parts, where + " source");
+    in.target = build_part_mesh(target, p.target, files.parts, where + " target");
+    auto same = [&](const PartMesh& pm, const EmbeddedSide& es, const std::string& side) {
+      if (pm.global_vertex != es.vertices || pm.mesh.F != es.faces || pm.circle != es.circle)
+        throw InvalidInputError(files.embedding, where + " " + side + " does not match " +
+                                                     files.parts + " (re-run xparam-embed)");
+      if (count_flips(es.uv, es.faces).total() > 0)
+        throw InvalidInputError(files.embedding, where + " " + side +
+                                                     " has flipped or degenerate triangles");
+    };
+    same(in.source, ep.source, "source");
+    same(in.target, ep.target, "target");
+    in.source_uv = ep.source.uv;
+    in.target_uv = ep.target.uv;
+    in.D = tsk.D;
+    auto fill = [](const PartMesh& pm, const std::vector<PartBoundary>& loops,
+                   const std::function<Eigen::Vector3d(int)>& of_global, Eigen::MatrixXd& P) {
+      P.resize(pm.num_vertices(), 3);
+      for (int i = 0; i < pm.num_real_vertices; ++i)
+        P.row(i) = of_global(pm.global_vertex[static_cast<size_t>(i)]).transpose();
+      for (int i = pm.num_real_vertices; i < pm.num_vertices(); ++i) {
+        const auto& loop = loops[static_cast<size_t>(pm.temporary_loop[static_cast<size_t>(i)])].vertices;
+        Eigen::Vector3d c = Eigen::Vector3d::Zero();
+        for (int g : loop) c += of_global(g);
+        P.row(i) = (c / static_cast<double>(loop.size())).transpose();
+      }
+    };
+    fill(in.source, p.source.boundaries,
+         [&](int g) { return goal_global[static_cast<size_t>(g)]; }, in.goal);
+    fill(in.target, p.target.boundaries,
+         [&](int g) { return tsk.vertex_coord[static_cast<size_t>(g)].point; },
+         in.target_skeleton_points);
+  }
+  return out;
+}
+
+PartMapSet run_relax(const RelaxOptions& options, const Segmentation& seg,
+                     const Embedding& embedding, const Mesh& source, const Mesh& target,
+                     const Skeleton& source_skeleton, const Skeleton& target_skeleton,
+                     const SkeletonMatch& match, const RelaxFiles& files) {
+  disk_solver_kind_from_string(options.solver);  // validate early
+  std::vector<RelaxPartInput> inputs = prepare_relax(seg, embedding, source, target,
+                                                     source_skeleton, target_skeleton, match, files);
+  PartMapSet out;
+  out.source_vertices = source.num_vertices();
+  out.source_faces = source.num_faces();
+  out.target_vertices = target.num_vertices();
+  out.target_faces = target.num_faces();
+  out.parts.resize(inputs.size());
+  parallel_for_parts(static_cast<int>(inputs.size()), options.threads, [&](int k) {
+    PartMap pm = relax_part(options, inputs[static_cast<size_t>(k)], "part " + std::to_string(k));
+    pm.id = k;
+    out.parts[static_cast<size_t>(k)] = std::move(pm);
+  });
+  for (const auto& p : out.parts) {
+    const PartMapStats& s = p.stats;
+    log_info("part " + std::to_string(p.id) + ": " + std::to_string(p.vertices.size()) +
+             " source vertices, mapping error " + fmt(s.mapping_error_initial) + " -> " +
+             fmt(s.mapping_error_final) + ", L2 stretch " + fmt(s.stretch_initial) + " -> " +
+             fmt(s.stretch_final) + ", " + std::to_string(s.iterations) + " iterations (" +
+             s.stop_reason + "), " + std::to_string(s.outside_vertices) + " outside, " +
+             std::to_string(s.temporary_images) + " on fan triangles");
+  }
+  return out;
+}
+
+}  // namespace xparam

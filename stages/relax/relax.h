@@ -1,0 +1,118 @@
+// Relaxation of the source disks against the target disks (thesis §3.4.2, eqs. 3.8-3.10):
+// iterative reweighting of the source part's one-ring weights by the mapping error (distance on
+// the target skeleton between where a vertex's own skeleton coordinate maps and where its
+// neighbour currently lands) and the stretch error, re-solving eq. 3.3 each time. The target
+// disks stay as embedded.
+//
+// Per part and iteration k (w^0: the mean-value weights of the embedded source disk itself,
+// computed in 2D, which reproduce the embedding exactly by linear precision, so the embed
+// stage's final weights need not be stored):
+//   p1_i   = map_source_coordinate(match, S_skel, S_skel.vertex_coord[v_i])       (fixed)
+//   p2_j   = target-skeleton point of the target surface point where u_j lands: u_j located
+//            in the target disk, the barycentric interpolation of the target skeleton's
+//            vertex_coord[].point of that target triangle's corners
+//   E_m(i,j) = |p1_i - p2_j| / D_target                                           (eq. 3.9)
+//   E_s(j)   = sigma_j / M, sigma the per-vertex L2 stretch of the source disk, M the mean of
+//              the IQR inliers of all sigma (Q1 - 1.5 IQR .. Q3 + 1.5 IQR)            (eq. 3.10)
+//   w'_ij    = w_ij / (w_m E_m(i,j) + w_s E_s(j)), normalised per row, floored     (eq. 3.8)
+// Temporary fan vertices get the mean of their loop's vertices' skeleton points (both p1 and
+// the target-skeleton points), so E_m is defined everywhere.
+//
+// Energy (for the stop rule and the report): E = w_m * mean_i e_i + w_s * mean_i sigma_i / M_0
+// over the real source vertices, e_i = |p1_i - p2_i| / D the mapping error of vertex i and M_0
+// the inlier mean of the initial stretch. Stop when both the largest vertex displacement of an
+// iteration is below `displacement_tolerance` (the disk has radius 1) and the relative energy
+// change is below `energy_tolerance`, or after `max_iterations`. An iteration that folds the
+// source disk (impossible in exact arithmetic: positive weights, convex boundary) is undone
+// and ends the relaxation.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "common/embedding_io.h"
+#include "common/json_io.h"
+#include "common/mesh.h"
+#include "common/part_mesh.h"
+#include "common/partmap_io.h"
+#include "common/parts.h"
+#include "common/skeleton.h"
+#include "common/skeleton_match.h"
+
+namespace xparam {
+
+struct RelaxOptions {
+  /// w_m of eq. 3.8: weight of the mapping error.
+  double mapping_weight = 1.0;
+  /// w_s of eq. 3.8: weight of the stretch error; the thesis sets it a little above w_m
+  /// (the mapping error has no orientation information).
+  double stretch_weight = 1.2;
+  /// Iteration cap.
+  int max_iterations = 100;
+  /// Converged when the largest source vertex displacement of an iteration is below this
+  /// (unit disk) ...
+  double displacement_tolerance = 1e-4;
+  /// ... and the relative change of the energy is below this.
+  double energy_tolerance = 1e-4;
+  /// Every updated weight is kept at least this fraction of the largest weight of its row, so
+  /// that repeated reweighting cannot underflow a weight to zero.
+  double weight_floor = 1e-12;
+  /// Linear solver for eq. 3.3: "lu", "bicgstab-lu" or "bicgstab-ldlt" (common/disk_embedding.h).
+  std::string solver = "bicgstab-lu";
+  /// Worker threads over the part pairs (results do not depend on it).
+  int threads = 2;
+};
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxOptions, mapping_weight, stretch_weight, max_iterations,
+                                   displacement_tolerance, energy_tolerance, weight_floor, solver,
+                                   threads)
+
+/// One part pair, ready to relax.
+struct RelaxPartInput {
+  PartMesh source;             ///< source local mesh (build_part_mesh)
+  PartMesh target;             ///< target local mesh
+  Eigen::MatrixXd source_uv;   ///< #source local by 2 embedded positions (valid embedding)
+  Eigen::MatrixXd target_uv;   ///< #target local by 2 embedded positions (valid embedding)
+  Eigen::MatrixXd goal;        ///< #source local by 3: p1, the target-skeleton point each source
+                               ///< vertex's skeleton coordinate maps to
+  Eigen::MatrixXd target_skeleton_points;  ///< #target local by 3: skeleton point of each target
+                                           ///< local vertex (vertex_coord[].point)
+  double D = 1;                ///< normaliser of E_m: the target skeleton's D
+};
+
+/// Per-iteration record (for tests and benchmarks).
+struct RelaxTrace {
+  std::vector<double> mapping_error, stretch, energy, max_displacement;
+  std::vector<int> flips;  ///< flipped + degenerate source triangles after each solve
+  double seconds_solve = 0, seconds_locate = 0, seconds_total = 0;
+  int factorizations = 0, solver_iterations = 0;
+};
+
+/// Relaxes one part pair. Throws AlgorithmError naming `label` on a non-positive weight or a
+/// failed solve.
+PartMap relax_part(const RelaxOptions& options, const RelaxPartInput& input,
+                   const std::string& label, RelaxTrace* trace = nullptr);
+
+/// File names used in messages.
+struct RelaxFiles {
+  std::string parts, embedding, source_skeleton, target_skeleton, match;
+};
+
+/// Builds the RelaxPartInput of every part (checks that parts, embedding, skeletons and meshes
+/// agree: InvalidInputError naming the file otherwise).
+std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embedding& embedding,
+                                          const Mesh& source, const Mesh& target,
+                                          const Skeleton& source_skeleton,
+                                          const Skeleton& target_skeleton,
+                                          const SkeletonMatch& match, const RelaxFiles& files);
+
+/// All parts, in parallel over `options.threads`.
+PartMapSet run_relax(const RelaxOptions& options, const Segmentation& seg,
+                     const Embedding& embedding, const Mesh& source, const Mesh& target,
+                     const Skeleton& source_skeleton, const Skeleton& target_skeleton,
+                     const SkeletonMatch& match, const RelaxFiles& files);
+
+/// Mean of the values within [Q1 - 1.5 IQR, Q3 + 1.5 IQR] (quartiles by linear interpolation
+/// of the sorted values); 1 for an empty input.
+double interquartile_inlier_mean(std::vector<double> values);
+
+}  // namespace xparam

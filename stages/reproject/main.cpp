@@ -1,0 +1,59 @@
+// xparam-reproject: projects the smoothed source vertices onto the target surface and writes
+// the final map (map.json) and the source connectivity at the mapped positions (PLY).
+#include "common/cli.h"
+#include "common/load_mesh.h"
+#include "common/log.h"
+#include "common/smoothed_io.h"
+#include "reproject.h"
+
+using namespace xparam;
+
+int main(int argc, char** argv) {
+  StageApp stage("xparam-reproject",
+                 "Re-projection: every smoothed source vertex to the closest point of the target "
+                 "surface (AABB tree); writes the final map.");
+  std::string smoothed_path, src_path, tgt_path, out_path, ply_path;
+  ReprojectOptions opt;
+  stage.add_input("--smoothed", smoothed_path, "smoothed.json from xparam-smooth");
+  stage.add_input("--target-mesh", tgt_path, "target mesh");
+  stage.add_input("--source-mesh", src_path, "source mesh (needed for --ply)", false);
+  stage.add_output("--out", out_path, "map.json (schema xparam.map/1)");
+  stage.add_output("--ply", ply_path, "source connectivity at the mapped positions (PLY)", false);
+  stage.add_param("--threads", opt.threads, "threads for the queries (0: all cores)");
+  return stage.run(argc, argv, [&] {
+    if (!ply_path.empty() && src_path.empty()) throw UsageError("--ply needs --source-mesh");
+    LoadedMesh T = load_mesh(tgt_path);
+    json sdoc = read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
+    require_made_from(sdoc, smoothed_path, "target_mesh", tgt_path, T.sha256);
+    SmoothedPositions sm = smoothed_from_json(sdoc, smoothed_path);
+    if (sm.target_vertices != T.mesh.num_vertices() || sm.target_faces != T.mesh.num_faces())
+      throw InvalidInputError(smoothed_path, "was made for a target of another size than " + tgt_path);
+    LoadedMesh S;
+    if (!src_path.empty()) {
+      S = load_mesh(src_path);
+      require_made_from(sdoc, smoothed_path, "source_mesh", src_path, S.sha256);
+      if (S.mesh.num_vertices() != sm.source_vertices)
+        throw InvalidInputError(smoothed_path, "has " + std::to_string(sm.source_vertices) +
+                                                   " vertices but " + src_path + " has " +
+                                                   std::to_string(S.mesh.num_vertices()));
+    }
+    ReprojectResult r = run_reproject(opt, T.mesh, sm.position);
+    log_info("reproject: " + std::to_string(r.map.size()) + " vertices, mean distance moved " +
+             std::to_string(r.mean_distance) + ", max " + std::to_string(r.max_distance));
+    Provenance prov("xparam-reproject", reproject_options_to_json(opt));
+    prov.add_input("smoothed", smoothed_path);
+    prov.add_input("target_mesh", tgt_path, T.sha256);
+    if (!src_path.empty()) prov.add_input("source_mesh", src_path, S.sha256);
+    prov.set_extra("projection", {{"mean_distance", r.mean_distance}, {"max_distance", r.max_distance}});
+    json doc = surface_map_to_json(r.map, T.mesh.num_faces(), prov.to_json());
+    if (!ply_path.empty()) {
+      Mesh on_target;
+      on_target.F = S.mesh.F;
+      on_target.V.resize(S.mesh.num_vertices(), 3);
+      for (int i = 0; i < S.mesh.num_vertices(); ++i)
+        on_target.V.row(i) = r.map.position[static_cast<size_t>(i)].transpose();
+      write_mesh(ply_path, on_target);
+    }
+    write_json_document(out_path, doc);
+  });
+}

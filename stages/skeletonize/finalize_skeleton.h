@@ -1,0 +1,55 @@
+// Shared post-processing of a raw skeleton (from any method) into the final Skeleton: graph
+// clean-up (duplicate edges, components, cycles beyond the genus), removal of nodes that own no
+// surface vertex, pruning of spurious terminal branches, centring of the nodes inside the
+// surface, clean per-branch surface regions, continuous skeleton coordinates and radii.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "common/mesh.h"
+#include "common/skeleton.h"
+#include "stages/skeletonize/raw_skeleton.h"
+
+namespace xparam {
+
+struct FinalizeOptions {
+  /// A terminal branch is pruned when its length is below this multiple of the radius of the
+  /// junction it hangs from (it does not stick out of the junction's region).
+  double prune_length_ratio = 1.0;
+  /// ... or when it owns fewer surface vertices than this fraction of the mesh's vertices ...
+  double prune_vertex_fraction = 0.001;
+  /// ... or fewer than this many vertices.
+  int prune_min_vertices = 4;
+  /// Node placement. "inside": keep the method's position (medially attracted for MCF, region
+  /// centroid for level sets) when it is inside the surface, else the area-weighted centroid of
+  /// the node's vertices if that is inside, else a point just inside the closest surface point.
+  /// "centroid": prefer the centroid whenever it is inside and not much closer to the surface.
+  std::string centring = "inside";
+  /// Half-width, in branch segments, of the window around a vertex's node on which its position
+  /// is projected for the continuous coordinate.
+  int projection_window = 3;
+  /// Jacobi iterations smoothing the arc-length coordinate over each branch region.
+  int coordinate_smoothing = 4;
+};
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(FinalizeOptions, prune_length_ratio, prune_vertex_fraction,
+                                   prune_min_vertices, centring, projection_window,
+                                   coordinate_smoothing)
+
+/// What finalize did (for logs and tests).
+struct FinalizeStats {
+  int raw_nodes = 0;
+  int removed_empty_nodes = 0;
+  int pruned_branches = 0;
+  int relabelled_vertices = 0;  ///< vertices moved to another branch to keep regions connected
+  int removed_cycle_edges = 0;
+  int nodes_moved_inside = 0;   ///< nodes whose raw and centroid positions were both outside
+};
+
+/// Turns `raw` (computed on `mesh`) into the final skeleton. Deterministic. Throws
+/// AlgorithmError if `raw` is inconsistent (sizes, indices, non-finite positions).
+Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw,
+                           const FinalizeOptions& options = FinalizeOptions(),
+                           FinalizeStats* stats = nullptr);
+
+}  // namespace xparam

@@ -1,0 +1,563 @@
+#include "stages/skelmatch/feature_voting.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <numeric>
+
+#include "common/errors.h"
+#include "common/log.h"
+
+namespace xparam::skelmatch {
+namespace {
+
+/// Intrinsic descriptors of one terminal node (all scale-free).
+struct TerminalInfo {
+  int node = -1;
+  double ecc = 0;    ///< vertex-weighted mean tree distance to all nodes / D
+  double dcore = 0;  ///< tree distance to the body centre / D
+  double len = 0;    ///< terminal branch length / D
+  double share = 0;  ///< vertex share of the terminal branch (without its far end)
+  double logr = 0;   ///< log(mean branch radius / median radius)
+  bool has_radius = false;
+  double unmatched_cost = 0;
+  bool significant = false;
+};
+
+TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const SkelmatchOptions& o) {
+  const Skeleton& s = tree.skeleton();
+  TerminalInfo t;
+  t.node = node;
+  const double D = tree.D();
+  t.ecc = tree.mean_distance(node) / D;
+  t.dcore = tree.distance(node, tree.centre()) / D;
+  const SkeletonBranch* br = nullptr;
+  for (const auto& b : s.branches)
+    if (b.nodes.front() == node || b.nodes.back() == node) {
+      br = &b;
+      break;
+    }
+  if (br) {
+    t.len = tree.branch_length(br->id) / D;
+    size_t lo = br->nodes.front() == node ? 0 : 1;
+    size_t hi = br->nodes.front() == node ? br->nodes.size() - 1 : br->nodes.size();
+    if (br->nodes.size() == 1) hi = 1;
+    double w = 0, r = 0;
+    int cnt = 0;
+    for (size_t k = lo; k < hi; ++k) {
+      int v = br->nodes[k];
+      w += tree.weights()[static_cast<size_t>(v)];
+      r += s.nodes[static_cast<size_t>(v)].radius;
+      ++cnt;
+    }
+    t.share = w / tree.total_weight();
+    if (cnt > 0 && tree.median_radius() > 0 && r > 0) {
+      t.logr = std::log((r / cnt) / tree.median_radius());
+      t.has_radius = std::isfinite(t.logr);
+    }
+  }
+  t.unmatched_cost = o.unmatched_base + o.unmatched_length * std::min(t.len, 0.5) +
+                     o.unmatched_share * std::min(t.share, 0.3);
+  t.significant = t.len >= 0.05 || t.share >= 0.01;
+  return t;
+}
+
+/// Robust (capped) squared residual.
+double rho(double x) { return std::min(x * x, 9.0); }
+
+double unary_cost(const TerminalInfo& a, const TerminalInfo& b, const SkelmatchOptions& o) {
+  double sum = 0;
+  int n = 0;
+  sum += rho((a.ecc - b.ecc) / o.sigma_eccentricity), ++n;
+  sum += rho((a.dcore - b.dcore) / o.sigma_eccentricity), ++n;
+  sum += rho((a.len - b.len) / o.sigma_length), ++n;
+  double ss = o.sigma_share_base + o.sigma_share_relative * std::max(a.share, b.share);
+  sum += rho((a.share - b.share) / ss), ++n;
+  if (a.has_radius && b.has_radius) sum += rho((a.logr - b.logr) / o.sigma_radius), ++n;
+  return sum / n;
+}
+
+/// Normalised triple product of the directions of a, b, c from their median node, in [-1, 1].
+double orientation(const SkeletonTree& tree, int a, int b, int c) {
+  const Eigen::Vector3d m = tree.position(tree.median(a, b, c));
+  Eigen::Vector3d va = tree.position(a) - m, vb = tree.position(b) - m, vc = tree.position(c) - m;
+  double na = va.norm(), nb = vb.norm(), nc = vc.norm();
+  if (na <= 0 || nb <= 0 || nc <= 0) return 0;
+  double o = va.dot(vb.cross(vc)) / (na * nb * nc);
+  return std::isfinite(o) ? o : 0.0;
+}
+
+/// Table of orientation() for every ordered triple of a node list.
+class OrientationTable {
+ public:
+  OrientationTable(const SkeletonTree& tree, const std::vector<int>& nodes)
+      : n_(nodes.size()), v_(n_ * n_ * n_, 0.0f) {
+    for (size_t a = 0; a < n_; ++a)
+      for (size_t b = a + 1; b < n_; ++b)
+        for (size_t c = b + 1; c < n_; ++c) {
+          float o = static_cast<float>(orientation(tree, nodes[a], nodes[b], nodes[c]));
+          set(a, b, c, o);
+          set(b, c, a, o);
+          set(c, a, b, o);
+          set(b, a, c, -o);
+          set(a, c, b, -o);
+          set(c, b, a, -o);
+        }
+  }
+  double operator()(size_t a, size_t b, size_t c) const { return v_[(a * n_ + b) * n_ + c]; }
+
+ private:
+  void set(size_t a, size_t b, size_t c, float o) { v_[(a * n_ + b) * n_ + c] = o; }
+  size_t n_;
+  std::vector<float> v_;
+};
+
+struct Terms {
+  double unary = 0, pairwise = 0, orientation = 0, unmatched = 0;
+  double total() const { return unary + pairwise + orientation + unmatched; }
+};
+
+struct Elector {
+  double cost = 0;
+  Terms terms;
+  std::vector<int> assign;  ///< per free source terminal: free target index or -1
+};
+
+bool elector_less(const Elector& a, const Elector& b) {
+  if (a.cost != b.cost) return a.cost < b.cost;
+  return a.assign < b.assign;
+}
+
+class Search {
+ public:
+  /// `n_ref`: the number of pairs the relational terms are normalised for (<= 0: the number
+  /// of significant terminals on the smaller side).
+  Search(const SkelmatchOptions& o, const SkeletonTree& S, const SkeletonTree& T,
+         const std::vector<std::pair<int, int>>& pins, int n_ref)
+      : o_(o), S_(S), T_(T) {
+    std::vector<char> pinned_s(static_cast<size_t>(S.size()), 0),
+        pinned_t(static_cast<size_t>(T.size()), 0);
+    for (const auto& p : pins) {
+      pinned_s[static_cast<size_t>(p.first)] = 1;
+      pinned_t[static_cast<size_t>(p.second)] = 1;
+    }
+    auto collect = [&](const SkeletonTree& tree, const std::vector<char>& pinned) {
+      std::vector<TerminalInfo> infos;
+      for (int v : tree.skeleton().terminals)
+        if (!pinned[static_cast<size_t>(v)]) infos.push_back(describe_terminal(tree, v, o));
+      std::stable_sort(infos.begin(), infos.end(), [](const TerminalInfo& a, const TerminalInfo& b) {
+        if (a.unmatched_cost != b.unmatched_cost) return a.unmatched_cost > b.unmatched_cost;
+        return a.node < b.node;
+      });
+      if (static_cast<int>(infos.size()) > o.max_terminals)
+        infos.resize(static_cast<size_t>(std::max(0, o.max_terminals)));
+      return infos;
+    };
+    src_ = collect(S, pinned_s);
+    tgt_ = collect(T, pinned_t);
+    nfs_ = src_.size();
+    nft_ = tgt_.size();
+    for (const auto& t : src_) nodes_s_.push_back(t.node);
+    for (const auto& t : tgt_) nodes_t_.push_back(t.node);
+    for (const auto& p : pins) {
+      nodes_s_.push_back(p.first);
+      nodes_t_.push_back(p.second);
+      pins_.push_back({nodes_s_.size() - 1, nodes_t_.size() - 1});
+    }
+    // Reference number of pairs for normalising the pairwise and orientation terms.
+    int sig_s = static_cast<int>(pins.size()), sig_t = static_cast<int>(pins.size());
+    for (const auto& t : src_) sig_s += t.significant;
+    for (const auto& t : tgt_) sig_t += t.significant;
+    n_ref_ = std::max(3, n_ref > 0 ? n_ref : std::min(sig_s, sig_t));
+    fp_ = 2.0 / (n_ref_ - 1);
+    fo_ = o.orientation_weight * 3.0 / (0.5 * (n_ref_ - 1) * (n_ref_ - 2));
+
+    auto geo = [](const SkeletonTree& tree, const std::vector<int>& nodes) {
+      std::vector<std::vector<double>> g(nodes.size(), std::vector<double>(nodes.size(), 0.0));
+      for (size_t a = 0; a < nodes.size(); ++a)
+        for (size_t b = a + 1; b < nodes.size(); ++b)
+          g[a][b] = g[b][a] = tree.distance(nodes[a], nodes[b]) / tree.D();
+      return g;
+    };
+    gs_ = geo(S, nodes_s_);
+    gt_ = geo(T, nodes_t_);
+    os_ = std::make_unique<OrientationTable>(S, nodes_s_);
+    ot_ = std::make_unique<OrientationTable>(T, nodes_t_);
+
+    cu_.assign(nfs_, std::vector<double>(nft_, 0.0));
+    cand_.assign(nfs_, {});
+    for (size_t i = 0; i < nfs_; ++i) {
+      for (size_t j = 0; j < nft_; ++j) cu_[i][j] = unary_cost(src_[i], tgt_[j], o);
+      std::vector<int> c(nft_);
+      std::iota(c.begin(), c.end(), 0);
+      std::stable_sort(c.begin(), c.end(), [&](int a, int b) {
+        return cu_[i][static_cast<size_t>(a)] < cu_[i][static_cast<size_t>(b)];
+      });
+      if (static_cast<int>(c.size()) > o.candidates_per_terminal)
+        c.resize(static_cast<size_t>(std::max(0, o.candidates_per_terminal)));
+      cand_[i] = c;
+    }
+    lb_rest_.assign(nfs_ + 1, 0.0);
+    for (size_t d = nfs_; d-- > 0;) {
+      double m = src_[d].unmatched_cost;
+      for (int j : cand_[d]) m = std::min(m, cu_[d][static_cast<size_t>(j)]);
+      lb_rest_[d] = lb_rest_[d + 1] + m;
+    }
+    tsorted_.resize(nft_);
+    std::iota(tsorted_.begin(), tsorted_.end(), 0);
+    std::stable_sort(tsorted_.begin(), tsorted_.end(), [&](int a, int b) {
+      return tgt_[static_cast<size_t>(a)].unmatched_cost < tgt_[static_cast<size_t>(b)].unmatched_cost;
+    });
+  }
+
+  void run() {
+    assign_.assign(nfs_, -1);
+    used_.assign(nft_, 0);
+    matched_ = pins_;
+    dfs(0, Terms());
+  }
+
+  /// Voting; returns the chosen assignment and per-pair vote shares.
+  std::vector<int> vote(std::vector<double>* share) const {
+    std::vector<int> result(nfs_, -1);
+    share->assign(nfs_, 0.0);
+    if (electors_.empty()) return result;
+    const double c0 = electors_.front().cost;
+    std::vector<std::vector<double>> votes(nfs_, std::vector<double>(nft_ + 1, 0.0));
+    std::vector<double> tnone(nft_, 0.0);
+    double wsum = 0;
+    for (const auto& e : electors_) {
+      double w = std::exp(-(e.cost - c0) / std::max(1e-9, o_.vote_temperature));
+      wsum += w;
+      std::vector<char> used(nft_, 0);
+      for (size_t i = 0; i < nfs_; ++i) {
+        int j = e.assign[i];
+        votes[i][j < 0 ? nft_ : static_cast<size_t>(j)] += w;
+        if (j >= 0) used[static_cast<size_t>(j)] = 1;
+      }
+      for (size_t j = 0; j < nft_; ++j)
+        if (!used[j]) tnone[j] += w;
+    }
+    struct Item {
+      double v;
+      size_t i, j;
+    };
+    std::vector<Item> items;
+    for (size_t i = 0; i < nfs_; ++i)
+      for (size_t j = 0; j < nft_; ++j)
+        if (votes[i][j] > 0) items.push_back({votes[i][j], i, j});
+    std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+      if (a.v != b.v) return a.v > b.v;
+      if (a.i != b.i) return a.i < b.i;
+      return a.j < b.j;
+    });
+    std::vector<char> sdone(nfs_, 0), tdone(nft_, 0);
+    for (const auto& it : items) {
+      if (sdone[it.i] || tdone[it.j]) continue;
+      if (it.v < votes[it.i][nft_] || it.v < tnone[it.j]) continue;
+      sdone[it.i] = tdone[it.j] = 1;
+      result[it.i] = static_cast<int>(it.j);
+    }
+    for (size_t i = 0; i < nfs_; ++i)
+      (*share)[i] = result[i] >= 0 ? votes[i][static_cast<size_t>(result[i])] / wsum : 0.0;
+    return result;
+  }
+
+  /// Full cost of an assignment (the same as the search's incremental sum).
+  Terms evaluate(const std::vector<int>& assign) const {
+    Terms t;
+    std::vector<std::pair<size_t, size_t>> m = pins_;
+    std::vector<char> used(nft_, 0);
+    for (size_t i = 0; i < nfs_; ++i) {
+      int j = assign[i];
+      if (j < 0) {
+        t.unmatched += src_[i].unmatched_cost;
+        continue;
+      }
+      used[static_cast<size_t>(j)] = 1;
+      t.unary += cu_[i][static_cast<size_t>(j)];
+      Terms inc = relations(i, static_cast<size_t>(j), m);
+      t.pairwise += inc.pairwise;
+      t.orientation += inc.orientation;
+      m.push_back({i, static_cast<size_t>(j)});
+    }
+    for (size_t j = 0; j < nft_; ++j)
+      if (!used[j]) t.unmatched += tgt_[j].unmatched_cost;
+    return t;
+  }
+
+  /// Per-pair diagnostics and global agreement measures of an assignment.
+  json diagnostics(const std::vector<int>& assign, const std::vector<double>& share) const {
+    std::vector<std::pair<size_t, size_t>> m = pins_;
+    for (size_t i = 0; i < nfs_; ++i)
+      if (assign[i] >= 0) m.push_back({i, static_cast<size_t>(assign[i])});
+    double gerr = 0;
+    int gcount = 0;
+    for (size_t p = 0; p < m.size(); ++p)
+      for (size_t q = p + 1; q < m.size(); ++q) {
+        gerr += std::abs(gs_[m[p].first][m[q].first] - gt_[m[p].second][m[q].second]);
+        ++gcount;
+      }
+    double agree = 0, wtot = 0;
+    for (size_t p = 0; p < m.size(); ++p)
+      for (size_t q = p + 1; q < m.size(); ++q)
+        for (size_t r = q + 1; r < m.size(); ++r) {
+          double a = (*os_)(m[p].first, m[q].first, m[r].first);
+          double b = (*ot_)(m[p].second, m[q].second, m[r].second);
+          double w = std::min(std::abs(a), std::abs(b));
+          wtot += w;
+          if (a * b > 0) agree += w;
+        }
+    json pairs = json::array();
+    for (size_t i = 0; i < nfs_; ++i) {
+      if (assign[i] < 0) continue;
+      size_t j = static_cast<size_t>(assign[i]);
+      std::vector<std::pair<size_t, size_t>> others;
+      for (const auto& x : m)
+        if (x.first != i) others.push_back(x);
+      Terms r = relations(i, j, others);
+      pairs.push_back({{"source", src_[i].node},
+                       {"target", tgt_[j].node},
+                       {"unary", cu_[i][j]},
+                       {"pairwise", r.pairwise},
+                       {"orientation", r.orientation},
+                       {"votes", share[i]}});
+    }
+    std::stable_sort(pairs.begin(), pairs.end(), [](const json& a, const json& b) {
+      return a["source"].get<int>() < b["source"].get<int>();
+    });
+    json d = {{"pairs", pairs},
+              {"geodesic_error_mean", gcount ? gerr / gcount : 0.0},
+              {"orientation_agreement", wtot > 0 ? agree / wtot : 1.0}};
+    return d;
+  }
+
+  size_t nfs() const { return nfs_; }
+  int source_node(size_t i) const { return src_[i].node; }
+  int target_node(size_t j) const { return tgt_[j].node; }
+  const std::vector<Elector>& electors() const { return electors_; }
+  long expansions() const { return expansions_; }
+  bool complete() const { return !aborted_; }
+  int n_ref() const { return n_ref_; }
+  json descriptors() const {
+    auto one = [](const std::vector<TerminalInfo>& v) {
+      json a = json::array();
+      for (const auto& t : v)
+        a.push_back({{"node", t.node},
+                     {"eccentricity", t.ecc},
+                     {"centre_distance", t.dcore},
+                     {"branch_length", t.len},
+                     {"vertex_share", t.share},
+                     {"log_radius", t.has_radius ? json(t.logr) : json(nullptr)},
+                     {"unmatched_cost", t.unmatched_cost}});
+      std::stable_sort(a.begin(), a.end(), [](const json& x, const json& y) {
+        return x["node"].get<int>() < y["node"].get<int>();
+      });
+      return a;
+    };
+    return {{"source", one(src_)}, {"target", one(tgt_)}};
+  }
+
+ private:
+  /// Pairwise and orientation cost of adding pair (i, j) to the matched list m.
+  Terms relations(size_t i, size_t j, const std::vector<std::pair<size_t, size_t>>& m) const {
+    Terms t;
+    double pw = 0, ori = 0;
+    for (size_t p = 0; p < m.size(); ++p) {
+      pw += rho((gs_[i][m[p].first] - gt_[j][m[p].second]) / o_.sigma_geodesic);
+      if (o_.orientation_weight <= 0) continue;
+      for (size_t q = p + 1; q < m.size(); ++q) {
+        double a = (*os_)(i, m[p].first, m[q].first);
+        double b = (*ot_)(j, m[p].second, m[q].second);
+        if (a * b < 0)
+          ori += std::min(1.0, std::min(std::abs(a), std::abs(b)) / o_.orientation_conditioning);
+      }
+    }
+    t.pairwise = fp_ * pw;
+    t.orientation = fo_ * ori;
+    return t;
+  }
+
+  double target_bound(size_t depth) const {
+    size_t used = 0;
+    for (char u : used_) used += u;
+    size_t unused = nft_ - used, remaining = nfs_ - depth;
+    if (unused <= remaining) return 0;
+    size_t need = unused - remaining;
+    double lb = 0;
+    for (int j : tsorted_) {
+      if (need == 0) break;
+      if (used_[static_cast<size_t>(j)]) continue;
+      lb += tgt_[static_cast<size_t>(j)].unmatched_cost;
+      --need;
+    }
+    return lb;
+  }
+
+  void dfs(size_t depth, const Terms& terms) {
+    if (aborted_) return;
+    if (++expansions_ > o_.search_budget) {
+      aborted_ = true;
+      return;
+    }
+    const double cost = terms.total();
+    const double bound = cost + lb_rest_[depth] + target_bound(depth);
+    if (!electors_.empty()) {
+      if (static_cast<int>(electors_.size()) >= o_.electors && bound > electors_.back().cost + 1e-12)
+        return;
+      if (bound > electors_.front().cost + o_.elector_window) return;
+    }
+    if (depth == nfs_) {
+      Elector e;
+      e.terms = terms;
+      for (size_t j = 0; j < nft_; ++j)
+        if (!used_[j]) e.terms.unmatched += tgt_[j].unmatched_cost;
+      e.cost = e.terms.total();
+      e.assign = assign_;
+      auto pos = std::lower_bound(electors_.begin(), electors_.end(), e, elector_less);
+      electors_.insert(pos, std::move(e));
+      if (static_cast<int>(electors_.size()) > std::max(1, o_.electors)) electors_.pop_back();
+      while (electors_.size() > 1 && electors_.back().cost > electors_.front().cost + o_.elector_window)
+        electors_.pop_back();
+      return;
+    }
+    struct Option {
+      double inc;
+      int j;
+      Terms t;
+    };
+    std::vector<Option> options;
+    for (int j : cand_[depth]) {
+      if (used_[static_cast<size_t>(j)]) continue;
+      Terms t = relations(depth, static_cast<size_t>(j), matched_);
+      t.unary = cu_[depth][static_cast<size_t>(j)];
+      options.push_back({t.total(), j, t});
+    }
+    Terms none;
+    none.unmatched = src_[depth].unmatched_cost;
+    options.push_back({none.total(), -1, none});
+    std::stable_sort(options.begin(), options.end(),
+                     [](const Option& a, const Option& b) { return a.inc < b.inc; });
+    for (const auto& op : options) {
+      Terms next = terms;
+      next.unary += op.t.unary;
+      next.pairwise += op.t.pairwise;
+      next.orientation += op.t.orientation;
+      next.unmatched += op.t.unmatched;
+      assign_[depth] = op.j;
+      if (op.j >= 0) {
+        used_[static_cast<size_t>(op.j)] = 1;
+        matched_.push_back({depth, static_cast<size_t>(op.j)});
+      }
+      dfs(depth + 1, next);
+      if (op.j >= 0) {
+        used_[static_cast<size_t>(op.j)] = 0;
+        matched_.pop_back();
+      }
+      assign_[depth] = -1;
+      if (aborted_) return;
+    }
+  }
+
+  const SkelmatchOptions& o_;
+  const SkeletonTree& S_;
+  const SkeletonTree& T_;
+  std::vector<TerminalInfo> src_, tgt_;
+  size_t nfs_ = 0, nft_ = 0;
+  std::vector<int> nodes_s_, nodes_t_;
+  std::vector<std::pair<size_t, size_t>> pins_;
+  int n_ref_ = 3;
+  double fp_ = 1, fo_ = 1;
+  std::vector<std::vector<double>> gs_, gt_, cu_;
+  std::unique_ptr<OrientationTable> os_, ot_;
+  std::vector<std::vector<int>> cand_;
+  std::vector<double> lb_rest_;
+  std::vector<int> tsorted_;
+  // DFS state.
+  std::vector<int> assign_;
+  std::vector<char> used_;
+  std::vector<std::pair<size_t, size_t>> matched_;
+  std::vector<Elector> electors_;
+  long expansions_ = 0;
+  bool aborted_ = false;
+};
+
+json terms_json(const Terms& t) {
+  return {{"total", t.total()},
+          {"unary", t.unary},
+          {"pairwise", t.pairwise},
+          {"orientation", t.orientation},
+          {"unmatched", t.unmatched}};
+}
+
+}  // namespace
+
+TerminalMatching match_terminals(const SkelmatchOptions& options, const SkeletonTree& source,
+                                 const SkeletonTree& target,
+                                 const std::vector<std::pair<int, int>>& pins) {
+  TerminalMatching result;
+  // The relational terms are normalised for the number of matched pairs, which is known only
+  // after the search: repeat with the number found until it is self-consistent.
+  std::unique_ptr<Search> best;
+  std::vector<int> tried;
+  int n_ref = 0;
+  for (int round = 0; round < 4; ++round) {
+    auto s = std::make_unique<Search>(options, source, target, pins, n_ref);
+    s->run();
+    std::vector<double> sh;
+    std::vector<int> a = s->vote(&sh);
+    int k = static_cast<int>(pins.size());
+    for (int j : a) k += j >= 0;
+    tried.push_back(s->n_ref());
+    best = std::move(s);
+    int next = std::max(3, k);
+    if (std::find(tried.begin(), tried.end(), next) != tried.end()) break;
+    n_ref = next;
+  }
+  Search& search = *best;
+  if (!search.complete())
+    log_warning("skelmatch: search budget of " + std::to_string(options.search_budget) +
+                " expansions exhausted; using the best candidates found");
+  std::vector<double> share;
+  std::vector<int> assign = search.vote(&share);
+  Terms terms = search.evaluate(assign);
+  bool fallback = false;
+  if (!search.electors().empty() &&
+      terms.total() > search.electors().front().cost + options.elector_window) {
+    // The vote mixed incompatible candidates: keep the best elector instead.
+    assign = search.electors().front().assign;
+    terms = search.evaluate(assign);
+    fallback = true;
+    std::vector<double> dummy;
+    search.vote(&dummy);
+  }
+  for (size_t i = 0; i < search.nfs(); ++i) {
+    if (assign[i] < 0) continue;
+    FeaturePair p;
+    p.source = search.source_node(i);
+    p.target = search.target_node(static_cast<size_t>(assign[i]));
+    p.confidence = std::clamp(share[i], 0.0, 1.0);
+    p.origin = "auto";
+    p.kind = "terminal";
+    result.pairs.push_back(p);
+  }
+  std::stable_sort(result.pairs.begin(), result.pairs.end(),
+                   [](const FeaturePair& a, const FeaturePair& b) { return a.source < b.source; });
+  json score = terms_json(terms);
+  json diag = search.diagnostics(assign, share);
+  score["terminal_pairs"] = diag["pairs"];
+  score["geodesic_error_mean"] = diag["geodesic_error_mean"];
+  score["orientation_agreement"] = diag["orientation_agreement"];
+  score["best_elector_cost"] = search.electors().empty() ? 0.0 : search.electors().front().cost;
+  score["electors"] = search.electors().size();
+  score["search_expansions"] = search.expansions();
+  score["search_complete"] = search.complete();
+  score["vote_fallback_to_best"] = fallback;
+  score["reference_pairs"] = search.n_ref();
+  score["descriptors"] = search.descriptors();
+  result.score = score;
+  return result;
+}
+
+}  // namespace xparam::skelmatch

@@ -1,0 +1,564 @@
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numeric>
+#include <random>
+
+#include "common/errors.h"
+#include "common/json_io.h"
+#include "common/log.h"
+#include "common/mesh_io.h"
+#include "common/sha256.h"
+#include "common/skeleton.h"
+#include "common/skeleton_match.h"
+#include "stages/skelmatch/skelmatch.h"
+#include "test_support.h"
+
+using namespace xparam;
+using xparam::testing::run_command;
+using xparam::testing::stage_binary;
+using xparam::testing::temp_dir;
+using xparam::testing::write_text;
+
+namespace {
+
+// ---- synthetic skeletons --------------------------------------------------------------------
+
+struct Builder {
+  Skeleton s;
+  int add(const Eigen::Vector3d& p, double r) {
+    SkeletonNode n;
+    n.id = static_cast<int>(s.nodes.size());
+    n.position = p;
+    n.radius = r;
+    s.nodes.push_back(n);
+    return n.id;
+  }
+  // Adds `segments` nodes on the straight line from node `from` to `to`; returns the last one.
+  int chain(int from, const Eigen::Vector3d& to, int segments, double r) {
+    Eigen::Vector3d a = s.nodes[static_cast<size_t>(from)].position;
+    int prev = from;
+    for (int k = 1; k <= segments; ++k) {
+      int v = add(a + (to - a) * (static_cast<double>(k) / segments), r);
+      s.edges.push_back({prev, v});
+      prev = v;
+    }
+    return prev;
+  }
+  // Gives every node a vertex count proportional to its radius (a tube's surface share) and
+  // builds vertex_node, then the topology.
+  Skeleton finish() {
+    s.vertex_node.clear();
+    for (auto& n : s.nodes) {
+      int cnt = std::max(1, static_cast<int>(std::lround(n.radius * 200)));
+      n.vertices.clear();
+      for (int k = 0; k < cnt; ++k) {
+        n.vertices.push_back(static_cast<int>(s.vertex_node.size()));
+        s.vertex_node.push_back(n.id);
+      }
+    }
+    s.mesh_vertices = static_cast<int>(s.vertex_node.size());
+    rebuild_skeleton_topology(s);
+    fill_vertex_coords(s);
+    return s;
+  }
+  static void fill_vertex_coords(Skeleton& s) {
+    s.vertex_branch.assign(s.vertex_node.size(), 0);
+    s.vertex_coord.assign(s.vertex_node.size(), SkeletonCoordinate());
+    for (size_t i = 0; i < s.vertex_node.size(); ++i) {
+      int v = s.vertex_node[i];
+      for (const auto& b : s.branches)
+        for (size_t k = 0; k < b.nodes.size(); ++k)
+          if (b.nodes[k] == v && s.vertex_coord[i].branch < 0) {
+            s.vertex_coord[i].branch = b.id;
+            s.vertex_coord[i].t = b.arc[k];
+            s.vertex_coord[i].point = s.nodes[static_cast<size_t>(v)].position;
+            s.vertex_branch[i] = b.id;
+          }
+    }
+  }
+};
+
+// Named features of the quadruped.
+struct Quadruped {
+  Skeleton s;
+  int head = -1, tail = -1, lf = -1, rf = -1, lb = -1, rb = -1, j1 = -1, j2 = -1;
+  std::vector<int> features() const {
+    std::vector<int> f{head, lf, rf, lb, rb, j1, j2};
+    if (tail >= 0) f.push_back(tail);
+    return f;
+  }
+};
+
+struct QuadrupedShape {
+  bool tail = true;
+  bool symmetric = false;  // equal left/right legs
+  int density = 1;         // segments multiplier
+  double knee_bend = 0;    // forward displacement of the front knees (pose change)
+};
+
+// x forward, y left, z up. Body between the back junction j2 and the front junction j1; legs
+// hang from the junctions, neck and head in front, tail behind.
+Quadruped make_quadruped(const QuadrupedShape& q = QuadrupedShape()) {
+  Builder b;
+  Quadruped Q;
+  const int d = q.density;
+  Q.j2 = b.add({-1, 0, 0}, 0.3);
+  Q.j1 = b.chain(Q.j2, {1, 0, 0}, 10 * d, 0.3);
+  int neck = b.chain(Q.j1, {1.6, 0, 0.6}, 6 * d, 0.15);
+  Q.head = b.chain(neck, {2.1, 0, 0.7}, 4 * d, 0.12);
+  if (q.tail) Q.tail = b.chain(Q.j2, {-2.0, 0, 0.2}, 8 * d, 0.04);
+  double len[4] = {1.0, 1.1, 0.9, 1.2};  // lf, rf, lb, rb
+  if (q.symmetric) len[1] = len[0], len[3] = len[2];
+  auto leg = [&](int from, double x, double y, double l, double bend) {
+    int knee = b.chain(from, {x + 0.05 + bend, y, -0.5 * l}, 5 * d, 0.09);
+    return b.chain(knee, {x + 0.1, y, -l}, 5 * d, 0.07);
+  };
+  Q.lf = leg(Q.j1, 1, 0.25, len[0], q.knee_bend);
+  Q.rf = leg(Q.j1, 1, -0.25, len[1], q.knee_bend);
+  Q.lb = leg(Q.j2, -1, 0.25, len[2], 0);
+  Q.rb = leg(Q.j2, -1, -0.25, len[3], 0);
+  Q.s = b.finish();
+  return Q;
+}
+
+// Applies p -> scale * R * p + shift (R may be a reflection) and renumbers node `i` to
+// perm[i]; rebuilds the topology.
+Skeleton transform(const Skeleton& in, const Eigen::Matrix3d& R, double scale,
+                   const Eigen::Vector3d& shift, const std::vector<int>& perm) {
+  Skeleton s;
+  s.nodes.resize(in.nodes.size());
+  for (size_t i = 0; i < in.nodes.size(); ++i) {
+    SkeletonNode n = in.nodes[i];
+    n.id = perm[i];
+    n.position = scale * (R * n.position) + shift;
+    n.radius *= scale;
+    s.nodes[static_cast<size_t>(perm[i])] = n;
+  }
+  for (const auto& e : in.edges) s.edges.push_back({perm[static_cast<size_t>(e[0])], perm[static_cast<size_t>(e[1])]});
+  s.vertex_node = in.vertex_node;
+  for (int& v : s.vertex_node) v = perm[static_cast<size_t>(v)];
+  s.mesh_vertices = in.mesh_vertices;
+  rebuild_skeleton_topology(s);
+  Builder::fill_vertex_coords(s);
+  return s;
+}
+
+std::vector<int> random_perm(size_t n, unsigned seed) {
+  std::vector<int> p(n);
+  std::iota(p.begin(), p.end(), 0);
+  std::mt19937 rng(seed);
+  std::shuffle(p.begin(), p.end(), rng);
+  return p;
+}
+
+Eigen::Matrix3d some_rotation() {
+  return (Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()) *
+          Eigen::AngleAxisd(-1.9, Eigen::Vector3d::UnitZ()))
+      .toRotationMatrix();
+}
+
+const FeaturePair* find_pair(const SkeletonMatch& m, int source) {
+  for (const auto& p : m.pairs)
+    if (p.source == source) return &p;
+  return nullptr;
+}
+
+// Expects source feature f to be paired with target node `expected`.
+void expect_pair(const SkeletonMatch& m, int f, int expected, const std::string& name) {
+  const FeaturePair* p = find_pair(m, f);
+  ASSERT_NE(p, nullptr) << name << " (source node " << f << ") is unmatched";
+  EXPECT_EQ(p->target, expected) << name << " (source node " << f << ") matched target node "
+                                 << p->target << " instead of " << expected;
+}
+
+std::string pairs_str(const SkeletonMatch& m) {
+  std::string s;
+  for (const auto& p : m.pairs)
+    s += std::to_string(p.source) + "->" + std::to_string(p.target) + " ";
+  return s;
+}
+
+}  // namespace
+
+// ---- quality bars ---------------------------------------------------------------------------
+
+TEST(Skelmatch, IdentityUnderRotationScaleAndRenumbering) {
+  Quadruped Q = make_quadruped();
+  std::vector<int> perm = random_perm(Q.s.nodes.size(), 7);
+  const Eigen::Matrix3d R = some_rotation();
+  const double scale = 3.7;
+  const Eigen::Vector3d shift(10, -4, 2);
+  Skeleton T = transform(Q.s, R, scale, shift, perm);
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
+  const char* names[] = {"head", "lf", "rf", "lb", "rb", "j1", "j2", "tail"};
+  std::vector<int> f = Q.features();
+  for (size_t i = 0; i < f.size(); ++i) expect_pair(m, f[i], perm[static_cast<size_t>(f[i])], names[i]);
+  EXPECT_EQ(m.pairs.size(), f.size()) << pairs_str(m);
+  EXPECT_TRUE(m.unmatched_source.empty());
+  EXPECT_TRUE(m.unmatched_target.empty());
+  for (const auto& p : m.pairs) EXPECT_GT(p.confidence, 0.5) << p.source;
+  // Dense map: every node lands on its counterpart, both ways.
+  ASSERT_EQ(m.source_to_target.size(), Q.s.nodes.size());
+  ASSERT_EQ(m.target_to_source.size(), T.nodes.size());
+  for (size_t v = 0; v < Q.s.nodes.size(); ++v) {
+    Eigen::Vector3d expected = T.nodes[static_cast<size_t>(perm[v])].position;
+    EXPECT_LT((m.source_to_target[v].point - expected).norm(), 1e-6 * scale) << "node " << v;
+    const SkeletonPoint& sp = m.source_to_target[v];
+    EXPECT_LT((T.point_at(sp.branch, sp.t) - sp.point).norm(), 1e-9 * scale) << "node " << v;
+    Eigen::Vector3d back = m.target_to_source[static_cast<size_t>(perm[v])].point;
+    EXPECT_LT((back - Q.s.nodes[v].position).norm(), 1e-6) << "node " << v;
+  }
+  // Continuous coordinates: halfway along each branch.
+  for (const auto& b : Q.s.branches) {
+    SkeletonCoordinate c;
+    c.branch = b.id;
+    c.t = 0.37 * b.length;
+    Eigen::Vector3d expected = scale * (R * Q.s.point_at(b.id, c.t)) + shift;
+    EXPECT_LT((map_source_coordinate(m, Q.s, c) - expected).norm(), 1e-6 * scale);
+  }
+}
+
+TEST(Skelmatch, MissingTailIsReportedUnmatched) {
+  Quadruped Q = make_quadruped();
+  QuadrupedShape nt;
+  nt.tail = false;
+  Quadruped P = make_quadruped(nt);
+  std::vector<int> perm = random_perm(P.s.nodes.size(), 11);
+  Skeleton T = transform(P.s, some_rotation(), 0.5, Eigen::Vector3d(1, 2, 3), perm);
+  auto id = [&](int v) { return perm[static_cast<size_t>(v)]; };
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
+  expect_pair(m, Q.head, id(P.head), "head");
+  expect_pair(m, Q.lf, id(P.lf), "lf");
+  expect_pair(m, Q.rf, id(P.rf), "rf");
+  expect_pair(m, Q.lb, id(P.lb), "lb");
+  expect_pair(m, Q.rb, id(P.rb), "rb");
+  expect_pair(m, Q.j1, id(P.j1), "j1");
+  expect_pair(m, Q.j2, id(P.j2), "j2");
+  EXPECT_EQ(find_pair(m, Q.tail), nullptr) << "the tail was matched: " << pairs_str(m);
+  ASSERT_EQ(m.unmatched_source, std::vector<int>{Q.tail});
+  EXPECT_TRUE(m.unmatched_target.empty());
+  ASSERT_EQ(m.unmatched_source_detail.size(), 1u);
+  const UnmatchedFeature& u = m.unmatched_source_detail[0];
+  EXPECT_EQ(u.kind, "terminal");
+  EXPECT_EQ(u.nearest_matched_node, Q.j2);  // the tail hangs from the back junction
+  EXPECT_EQ(u.nearest_pair_node, Q.j2);
+  EXPECT_LT((u.maps_to.point - T.nodes[static_cast<size_t>(id(P.j2))].position).norm(), 1e-9);
+  // Every tail node takes the back junction's image (thesis: nearest node with a partner).
+  for (size_t v = 0; v < Q.s.nodes.size(); ++v)
+    if (Q.s.nodes[v].position.x() < -1.0001 && Q.s.nodes[v].position.z() > -0.01) {
+      EXPECT_LT((m.source_to_target[v].point - u.maps_to.point).norm(), 1e-9) << v;
+    }
+}
+
+TEST(Skelmatch, LeftAndRightAreDistinguished) {
+  QuadrupedShape sym;
+  sym.symmetric = true;  // intrinsically the left and right legs are indistinguishable
+  Quadruped Q = make_quadruped(sym);
+  std::vector<int> perm = random_perm(Q.s.nodes.size(), 3);
+  auto id = [&](int v) { return perm[static_cast<size_t>(v)]; };
+  for (double angle : {0.3, 2.0, -2.8}) {
+    Eigen::Matrix3d R =
+        Eigen::AngleAxisd(angle, Eigen::Vector3d(0.2, -1, 0.5).normalized()).toRotationMatrix();
+    Skeleton T = transform(Q.s, R, 2.0, Eigen::Vector3d::Zero(), perm);
+    SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
+    SCOPED_TRACE("rotated copy, angle " + std::to_string(angle));
+    expect_pair(m, Q.lf, id(Q.lf), "left front");
+    expect_pair(m, Q.rf, id(Q.rf), "right front");
+    expect_pair(m, Q.lb, id(Q.lb), "left back");
+    expect_pair(m, Q.rb, id(Q.rb), "right back");
+    // The intrinsic terms alone cannot decide: the orientation term must be what does.
+    EXPECT_GT(m.score.value("orientation_agreement", 0.0), 0.99);
+  }
+  // A mirror image: its (former) right legs now lie on the left and must receive ours.
+  Eigen::Matrix3d M = Eigen::Vector3d(1, -1, 1).asDiagonal();
+  Skeleton T = transform(Q.s, some_rotation() * M, 1.0, Eigen::Vector3d::Zero(), perm);
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
+  SCOPED_TRACE("mirror image");
+  expect_pair(m, Q.lf, id(Q.rf), "left front");
+  expect_pair(m, Q.rf, id(Q.lf), "right front");
+  expect_pair(m, Q.lb, id(Q.rb), "left back");
+  expect_pair(m, Q.rb, id(Q.lb), "right back");
+  expect_pair(m, Q.head, id(Q.head), "head");
+  expect_pair(m, Q.tail, id(Q.tail), "tail");
+
+  // Without the extrinsic term the mirror and the rotated copy look the same (same intrinsic
+  // data, same node ids), so they get the same pairs and one of them must be wrong.
+  SkelmatchOptions blind;
+  blind.orientation_weight = 0;
+  Skeleton Tr = transform(Q.s, some_rotation(), 1.0, Eigen::Vector3d::Zero(), perm);
+  EXPECT_EQ(pairs_str(run_skelmatch(blind, Q.s, T, nullptr)),
+            pairs_str(run_skelmatch(blind, Q.s, Tr, nullptr)));
+}
+
+TEST(Skelmatch, ToleratesAPoseChange) {
+  QuadrupedShape sym;
+  sym.symmetric = true;
+  Quadruped Q = make_quadruped(sym);
+  QuadrupedShape bent = sym;
+  bent.knee_bend = 0.35;  // front knees forward
+  Quadruped P = make_quadruped(bent);
+  std::vector<int> perm = random_perm(P.s.nodes.size(), 5);
+  auto id = [&](int v) { return perm[static_cast<size_t>(v)]; };
+  Skeleton T = transform(P.s, some_rotation(), 1.3, Eigen::Vector3d(0, 0, 1), perm);
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
+  expect_pair(m, Q.lf, id(P.lf), "left front");
+  expect_pair(m, Q.rf, id(P.rf), "right front");
+  expect_pair(m, Q.lb, id(P.lb), "left back");
+  expect_pair(m, Q.rb, id(P.rb), "right back");
+  expect_pair(m, Q.head, id(P.head), "head");
+  expect_pair(m, Q.tail, id(P.tail), "tail");
+}
+
+TEST(Skelmatch, SpuriousShortBranchIsLeftUnmatched) {
+  Quadruped Q = make_quadruped();
+  // Target: the same animal with a small horn on the head and a short spur on the body.
+  Builder b;
+  b.s = Q.s;
+  b.s.terminals.clear();
+  int mid = -1;
+  for (size_t v = 0; v < b.s.nodes.size(); ++v)
+    if (std::abs(b.s.nodes[v].position.x() - 0.0) < 1e-9 && std::abs(b.s.nodes[v].position.z()) < 1e-9)
+      mid = static_cast<int>(v);
+  ASSERT_GE(mid, 0);
+  int horn_base = Q.head;
+  for (size_t v = 0; v < b.s.nodes.size(); ++v)  // a head node two steps from the tip
+    if ((b.s.nodes[v].position - Eigen::Vector3d(1.975, 0, 0.675)).norm() < 1e-6) horn_base = static_cast<int>(v);
+  int horn = b.chain(horn_base, {2.0, 0.05, 0.85}, 2, 0.02);
+  int spur = b.chain(mid, {0.0, 0.0, 0.38}, 1, 0.03);
+  Skeleton T = b.finish();
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
+  expect_pair(m, Q.head, Q.head, "head");
+  expect_pair(m, Q.tail, Q.tail, "tail");
+  expect_pair(m, Q.lf, Q.lf, "lf");
+  expect_pair(m, Q.rf, Q.rf, "rf");
+  expect_pair(m, Q.lb, Q.lb, "lb");
+  expect_pair(m, Q.rb, Q.rb, "rb");
+  EXPECT_NE(std::find(m.unmatched_target.begin(), m.unmatched_target.end(), horn), m.unmatched_target.end());
+  EXPECT_NE(std::find(m.unmatched_target.begin(), m.unmatched_target.end(), spur), m.unmatched_target.end());
+}
+
+// ---- manual pairs ---------------------------------------------------------------------------
+
+TEST(Skelmatch, ManualPairsArePinnedAndCompleted) {
+  Quadruped Q = make_quadruped();
+  std::vector<int> perm = random_perm(Q.s.nodes.size(), 19);
+  auto id = [&](int v) { return perm[static_cast<size_t>(v)]; };
+  const Eigen::Matrix3d R = some_rotation();
+  Skeleton T = transform(Q.s, R, 2.0, Eigen::Vector3d::Zero(), perm);
+  // Pin left front -> right front by ids, and the tail by 3D points near the tips.
+  json doc = json::parse(R"({"pairs": [{"source": 0, "target": 0}], "auto_complete": true})");
+  doc["pairs"][0]["source"] = Q.lf;
+  doc["pairs"][0]["target"] = id(Q.rf);
+  Eigen::Vector3d tip = Q.s.nodes[static_cast<size_t>(Q.tail)].position + Eigen::Vector3d(0.01, 0.02, 0);
+  Eigen::Vector3d ttip = 2.0 * (R * tip);
+  doc["pairs"].push_back({{"source_point", {tip.x(), tip.y(), tip.z()}},
+                          {"target_point", {ttip.x(), ttip.y(), ttip.z()}}});
+  ManualPairs manual = manual_pairs_from_json(doc, "pins.json");
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, &manual);
+  const FeaturePair* p = find_pair(m, Q.lf);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(p->target, id(Q.rf));
+  EXPECT_EQ(p->origin, "manual");
+  p = find_pair(m, Q.tail);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(p->target, id(Q.tail));
+  EXPECT_EQ(p->origin, "manual");
+  expect_pair(m, Q.head, id(Q.head), "head");
+  expect_pair(m, Q.lb, id(Q.lb), "lb");
+  expect_pair(m, Q.rb, id(Q.rb), "rb");
+
+  // Without auto completion only the pins are pairs.
+  doc["auto_complete"] = false;
+  manual = manual_pairs_from_json(doc, "pins.json");
+  m = run_skelmatch(SkelmatchOptions(), Q.s, T, &manual);
+  EXPECT_EQ(m.pairs.size(), 2u);
+  EXPECT_EQ(m.source_to_target.size(), Q.s.nodes.size());
+}
+
+TEST(Skelmatch, ManualPairsAreValidated) {
+  Quadruped Q = make_quadruped();
+  auto expect_bad = [&](const std::string& text, const std::string& needle) {
+    try {
+      ManualPairs m = manual_pairs_from_json(json::parse(text), "pins.json");
+      run_skelmatch(SkelmatchOptions(), Q.s, Q.s, &m);
+      FAIL() << "accepted " << text;
+    } catch (const InvalidInputError& e) {
+      std::string msg = e.what();
+      EXPECT_NE(msg.find("pins.json"), std::string::npos) << msg;
+      EXPECT_NE(msg.find(needle), std::string::npos) << "'" << needle << "' not in: " << msg;
+    }
+  };
+  expect_bad(R"([1, 2])", "object");
+  expect_bad(R"({"pair": []})", "unknown field");
+  expect_bad(R"({"pairs": [{"source": 1}]})", "target");
+  expect_bad(R"({"pairs": [{"source": 1, "source_point": [0,0,0], "target": 2}]})", "exactly one");
+  expect_bad(R"({"pairs": [{"source": 1, "target_point": [0, 0]}]})", "3 numbers");
+  expect_bad(R"({"pairs": [{"source": 100000, "target": 0}]})", "out of range");
+  expect_bad(R"({"pairs": [{"source": 1, "target": 0}]})", "not a terminal or junction");
+  const std::string lf = std::to_string(Q.lf), rf = std::to_string(Q.rf);
+  expect_bad(R"({"pairs": [{"source": )" + lf + R"(, "target": )" + lf + R"(}, {"source": )" + lf +
+                 R"(, "target": )" + rf + "}]}",
+             "both use source node");
+  expect_bad(R"({"pairs": [], "auto_complete": 1})", "auto_complete");
+}
+
+// ---- JSON -----------------------------------------------------------------------------------
+
+TEST(SkeletonMatchJson, RoundTripAndValidation) {
+  QuadrupedShape nt;
+  nt.tail = false;
+  Quadruped Q = make_quadruped(), P = make_quadruped(nt);
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, P.s, nullptr);
+  json doc = skeleton_match_to_json(m);
+  EXPECT_EQ(doc["schema"], "xparam.match/1");
+  // Through text, as a file would.
+  json back_doc = parse_json_document(format_json(doc), "m.json", "match", kMatchSchemaMajor);
+  SkeletonMatch back = skeleton_match_from_json(back_doc, "m.json", Q.s, P.s);
+  ASSERT_EQ(back.pairs.size(), m.pairs.size());
+  for (size_t i = 0; i < m.pairs.size(); ++i) {
+    EXPECT_EQ(back.pairs[i].source, m.pairs[i].source);
+    EXPECT_EQ(back.pairs[i].target, m.pairs[i].target);
+    EXPECT_DOUBLE_EQ(back.pairs[i].confidence, m.pairs[i].confidence);
+    EXPECT_EQ(back.pairs[i].origin, m.pairs[i].origin);
+    EXPECT_EQ(back.pairs[i].kind, m.pairs[i].kind);
+  }
+  EXPECT_EQ(back.unmatched_source, m.unmatched_source);
+  EXPECT_EQ(back.unmatched_target, m.unmatched_target);
+  ASSERT_EQ(back.unmatched_source_detail.size(), m.unmatched_source_detail.size());
+  ASSERT_EQ(back.source_to_target.size(), m.source_to_target.size());
+  for (size_t v = 0; v < m.source_to_target.size(); ++v) {
+    EXPECT_EQ(back.source_to_target[v].branch, m.source_to_target[v].branch);
+    EXPECT_DOUBLE_EQ(back.source_to_target[v].t, m.source_to_target[v].t);
+  }
+  EXPECT_EQ(format_json(skeleton_match_to_json(back)), format_json(doc));
+
+  auto expect_bad = [&](json d, const std::string& needle) {
+    try {
+      skeleton_match_from_json(d, "m.json", Q.s, P.s);
+      FAIL() << "accepted a bad document (expected '" << needle << "')";
+    } catch (const InvalidInputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("m.json"), std::string::npos) << e.what();
+    }
+  };
+  json d = doc;
+  d["pairs"][0]["source"] = 100000;
+  expect_bad(d, "out of range");
+  d = doc;
+  d["pairs"][0]["confidence"] = 1.5;
+  expect_bad(d, "confidence");
+  d = doc;
+  d["pairs"][1]["source"] = d["pairs"][0]["source"];
+  expect_bad(d, "paired twice");
+  d = doc;
+  d["source_to_target"]["t"].erase(0);
+  expect_bad(d, "one entry per node");
+  d = doc;
+  d["target_to_source"]["branch"][3] = 999;
+  expect_bad(d, "out of range");
+  d = doc;
+  d["source"]["nodes"] = 3;
+  expect_bad(d, "was made for a source skeleton");
+  d = doc;
+  d.erase("pairs");
+  expect_bad(d, "pairs");
+  // Swapped skeletons are refused (node counts differ).
+  EXPECT_THROW(skeleton_match_from_json(doc, "m.json", P.s, Q.s), InvalidInputError);
+}
+
+TEST(Skelmatch, Deterministic) {
+  Quadruped Q = make_quadruped();
+  Skeleton T = transform(Q.s, some_rotation(), 1.0, Eigen::Vector3d::Zero(),
+                         random_perm(Q.s.nodes.size(), 2));
+  std::string a = format_json(skeleton_match_to_json(run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr)));
+  std::string b = format_json(skeleton_match_to_json(run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr)));
+  EXPECT_EQ(a, b);
+}
+
+TEST(Skelmatch, MillisecondsForHundredsOfNodes) {
+  QuadrupedShape big;
+  big.density = 6;  // ~ 400 nodes
+  Quadruped Q = make_quadruped(big);
+  // A few extra short branches on both sides make the search work.
+  Builder b;
+  b.s = Q.s;
+  for (int k = 0; k < 4; ++k) {
+    int base = 3 + 7 * k;
+    Eigen::Vector3d p = b.s.nodes[static_cast<size_t>(base)].position;
+    b.chain(base, p + Eigen::Vector3d(0.02 * k, 0.1, 0.35), 3, 0.03);
+  }
+  Skeleton S = b.finish();
+  Skeleton T = transform(Q.s, some_rotation(), 1.0, Eigen::Vector3d::Zero(),
+                         random_perm(Q.s.nodes.size(), 9));
+  ASSERT_GT(S.nodes.size(), 350u);
+  Stopwatch w;
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), S, T, nullptr);
+  double sec = w.seconds();
+  std::cout << "[ timing ] " << S.nodes.size() << " x " << T.nodes.size() << " nodes, "
+            << S.terminals.size() << " x " << T.terminals.size() << " terminals: " << sec * 1000
+            << " ms" << std::endl;
+  EXPECT_LT(sec, 0.5);
+  EXPECT_EQ(m.score.value("search_complete", false), true);
+}
+
+// ---- CLI ------------------------------------------------------------------------------------
+
+namespace {
+std::string write_skeleton(const std::string& dir, const std::string& name, const Skeleton& s,
+                           const std::string& mesh_sha) {
+  json doc = skeleton_to_json(s);
+  Provenance prov("test", json::object());
+  if (!mesh_sha.empty()) prov.add_input("mesh", "mesh.off", mesh_sha);
+  doc["provenance"] = prov.to_json();
+  std::string path = dir + "/" + name;
+  write_json_document(path, doc);
+  return path;
+}
+}  // namespace
+
+TEST(SkelmatchCli, WritesAMatchAndChecksMeshes) {
+  std::string bin = stage_binary("skelmatch");
+  if (!std::filesystem::exists(bin)) GTEST_SKIP() << "no " << bin;
+  std::string dir = temp_dir("skelmatch_cli");
+  Quadruped Q = make_quadruped();
+  Skeleton T = transform(Q.s, some_rotation(), 1.0, Eigen::Vector3d::Zero(),
+                         random_perm(Q.s.nodes.size(), 4));
+  std::string cube = dir + "/cube.off";
+  write_mesh(cube, xparam::testing::unit_cube());
+  std::string s_path = write_skeleton(dir, "s.skel.json", Q.s, "");
+  std::string t_path = write_skeleton(dir, "t.skel.json", T, std::string(64, '0'));
+  std::string out = dir + "/m.json";
+  std::string log;
+  ASSERT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --out " + out, &log), 0) << log;
+  json doc = read_json_document(out, "match", kMatchSchemaMajor);
+  SkeletonMatch m = skeleton_match_from_json(doc, out, Q.s, T);
+  EXPECT_EQ(m.pairs.size(), Q.features().size());
+  EXPECT_NE(provenance_input_hash(doc, "source_skeleton"), "");
+  EXPECT_NE(provenance_input_hash(doc, "target_skeleton"), "");
+  // Manual pairs file.
+  std::string pins = write_text(dir, "pins.json",
+                                "{\"pairs\": [{\"source\": " + std::to_string(Q.head) +
+                                    ", \"target_point\": [0, 0, 0]}], \"auto_complete\": true}");
+  ASSERT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --manual " +
+                            pins + " --out " + out, &log), 0) << log;
+  EXPECT_NE(provenance_input_hash(read_json_document(out, "match", 1), "manual"), "");
+  // The target skeleton records a different mesh: exit 3 naming the skeleton.
+  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path +
+                            " --target-mesh " + cube + " --out " + out, &log), 3) << log;
+  EXPECT_NE(log.find("different mesh"), std::string::npos) << log;
+  // The source skeleton has no mesh hash but its vertex count differs from the cube's: exit 3.
+  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path +
+                            " --source-mesh " + cube + " --out " + out, &log), 3) << log;
+  EXPECT_NE(log.find("vertices"), std::string::npos) << log;
+  // Bad manual file.
+  std::string bad = write_text(dir, "bad.json", "{\"pairs\": [{\"source\": 1}]}");
+  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --manual " +
+                            bad + " --out " + out, &log), 3) << log;
+  EXPECT_EQ(run_command(bin + " --source " + s_path + " --out " + out, &log), 2) << log;
+}
