@@ -186,7 +186,8 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
                                " is not positive on edge (" + std::to_string(i) + ", " +
                                std::to_string(j) + ") in iteration " + std::to_string(it));
         double& x = w.weight[static_cast<size_t>(q)];
-        x /= den;
+        static const double lam = std::getenv("XPARAM_LAMBDA") ? std::atof(std::getenv("XPARAM_LAMBDA")) : 1.0;
+        x *= std::pow(den, -lam);
         wmax = std::max(wmax, x);
       }
       double sum = 0;
