@@ -48,11 +48,24 @@ TriangleLocator::TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixX
     i = j;
   }
   std::sort(boundary_edges_.begin(), boundary_edges_.end());
+  cells_per_triangle_ = cells_per_triangle;
+  build_grid();
+  max_steps_ = 4 * static_cast<int>(std::sqrt(static_cast<double>(nf))) + 64;
+}
+
+void TriangleLocator::update_positions(const Eigen::MatrixXd& uv) {
+  if (uv.rows() != uv_.rows()) throw AlgorithmError("TriangleLocator: vertex count changed");
+  uv_ = uv.leftCols(2);
+  build_grid();
+}
+
+void TriangleLocator::build_grid() {
+  const int nf = static_cast<int>(F_.rows());
   // Uniform grid over the bounding box, each triangle in every cell its bounding box touches.
   lo_ = uv_.colwise().minCoeff().transpose();
   const Eigen::Vector2d hi = uv_.colwise().maxCoeff().transpose();
   Eigen::Vector2d ext = (hi - lo_).cwiseMax(1e-300);
-  const double cells = std::max(1.0, cells_per_triangle * nf);
+  const double cells = std::max(1.0, cells_per_triangle_ * nf);
   const double aspect = ext.x() / ext.y();
   nx_ = std::clamp(static_cast<int>(std::ceil(std::sqrt(cells * aspect))), 1, 4096);
   ny_ = std::clamp(static_cast<int>(std::ceil(cells / nx_)), 1, 4096);
@@ -86,7 +99,6 @@ TriangleLocator::TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixX
       for (int x = x0; x <= x1; ++x)
         cell_faces_[static_cast<size_t>(fill[static_cast<size_t>(y) * nx_ + x]++)] = f;
   }
-  max_steps_ = 4 * static_cast<int>(std::sqrt(static_cast<double>(nf))) + 64;
 }
 
 Eigen::Vector3d TriangleLocator::barycentric(int f, const Eigen::Vector2d& p) const {

@@ -33,6 +33,10 @@ class TriangleLocator {
   TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F,
                   double cells_per_triangle = 1.0);
 
+  /// Moves the vertices (same triangulation, still a valid embedding) and rebuilds the grid;
+  /// the adjacency is kept. uv: #V by 2.
+  void update_positions(const Eigen::MatrixXd& uv);
+
   /// Locates p, starting the walk at `hint` (a triangle index; -1 or out of range: use the grid).
   /// A point on an edge or a vertex belongs to any triangle that contains it (barycentric
   /// coordinates >= -1e-12, then clamped and renormalised).
@@ -46,6 +50,7 @@ class TriangleLocator {
   bool walk(const Eigen::Vector2d& p, int start, PointLocation* out);
   bool grid_search(const Eigen::Vector2d& p, PointLocation* out);
   PointLocation closest_on_boundary(const Eigen::Vector2d& p) const;
+  void build_grid();
 
   Eigen::MatrixXd uv_;
   Eigen::MatrixXi F_;
@@ -54,6 +59,7 @@ class TriangleLocator {
   Eigen::Vector2d lo_, cell_size_;
   int nx_ = 1, ny_ = 1;
   std::vector<int> cell_start_, cell_faces_;
+  double cells_per_triangle_ = 1.0;
   int max_steps_ = 0;
   LocatorStats stats_;
 };

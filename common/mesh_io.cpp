@@ -355,7 +355,8 @@ RawMesh read_mesh_raw(const std::string& path) {
   }
   SoupImporter importer(raw);
   OpenMesh::IO::Options opt;
-  // Without this request OpenMesh's PLY reader skips the colour properties.
+  // Without this request OpenMesh's PLY reader skips the colour properties. It delivers them
+  // as 8-bit values (float colours truncated to 1/255 steps).
   if (ext == "ply") opt += OpenMesh::IO::Options::VertexColor;
   // OpenMesh's readers print diagnostics to std::cerr; silence them, we report ourselves.
   std::streambuf* old = std::cerr.rdbuf();

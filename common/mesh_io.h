@@ -17,7 +17,8 @@ struct RawMesh {
   std::vector<Eigen::Vector3d> points;
   std::vector<std::vector<int>> faces;
   /// Per-vertex colours in [0,1], one per point, when the file has them (PLY red/green/blue,
-  /// COFF/CNOFF; integer values are read as 0..255, decimals as 0..1); empty otherwise.
+  /// 8-bit precision; COFF/CNOFF: integer values are read as 0..255, decimals as 0..1); empty
+  /// otherwise.
   std::vector<Eigen::Vector3d> colors;
 };
 

@@ -23,7 +23,12 @@ json stats_to_json(const PartMapStats& s) {
           {"degenerate", s.degenerate},
           {"floored_weights", s.floored_weights},
           {"outside_vertices", s.outside_vertices},
-          {"temporary_images", s.temporary_images}};
+          {"temporary_images", s.temporary_images},
+          {"target_relaxed", s.target_relaxed},
+          {"target_mapping_error_initial", s.target_mapping_error_initial},
+          {"target_mapping_error_final", s.target_mapping_error_final},
+          {"target_stretch_initial", s.target_stretch_initial},
+          {"target_stretch_final", s.target_stretch_final}};
 }
 
 PartMapStats stats_from_json(const json& j) {
@@ -43,6 +48,11 @@ PartMapStats stats_from_json(const json& j) {
   s.floored_weights = j.value("floored_weights", 0);
   s.outside_vertices = j.value("outside_vertices", 0);
   s.temporary_images = j.value("temporary_images", 0);
+  s.target_relaxed = j.value("target_relaxed", false);
+  s.target_mapping_error_initial = j.value("target_mapping_error_initial", 0.0);
+  s.target_mapping_error_final = j.value("target_mapping_error_final", 0.0);
+  s.target_stretch_initial = j.value("target_stretch_initial", 0.0);
+  s.target_stretch_final = j.value("target_stretch_final", 0.0);
   return s;
 }
 
@@ -63,6 +73,7 @@ json partmap_to_json(const PartMapSet& m) {
                      {"outside", p.outside},
                      {"target_vertices", p.target_vertices},
                      {"target_faces", rows_to_json(p.target_faces)},
+                     {"target_uv", rows_to_json(p.target_uv)},
                      {"stats", stats_to_json(p.stats)}});
   }
   return {{"schema", schema_tag("partmap", kPartMapSchemaMajor)},
@@ -99,12 +110,14 @@ PartMapSet partmap_from_json(const json& doc, const std::string& path) {
       p.outside = require_array(pj, path, "outside").get<std::vector<double>>();
       p.target_vertices = require_array(pj, path, "target_vertices").get<std::vector<int>>();
       p.target_faces = rows_from_json_i(require_field(pj, path, "target_faces"), 3, path, where + ".target_faces");
+      p.target_uv = rows_from_json_d(require_field(pj, path, "target_uv"), 2, path, where + ".target_uv");
       if (pj.contains("stats")) p.stats = stats_from_json(pj.at("stats"));
       if (p.uv.rows() != n || static_cast<int>(p.target_face.size()) != n || bary.rows() != n ||
           static_cast<int>(p.local_face.size()) != n || p.point.rows() != n ||
           static_cast<int>(p.outside.size()) != n)
         bad("per-vertex arrays differ in length from vertices");
       const int m_local = static_cast<int>(p.target_vertices.size());
+      if (p.target_uv.rows() != m_local) bad("target_uv differs in length from target_vertices");
       for (int g : p.target_vertices)
         if (g < -1 || g >= m.target_vertices) bad("target vertex id out of range");
       if (p.target_faces.rows() > 0 && (p.target_faces.minCoeff() < 0 || p.target_faces.maxCoeff() >= m_local))

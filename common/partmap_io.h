@@ -17,7 +17,8 @@
 //   outside[i]      0 if uv[i] is inside the target disk's triangulation; else the distance
 //                   (in disk units) by which it was outside and was moved onto the boundary
 // plus the target part's local mesh (target_vertices: global target id per target local
-// vertex, -1 temporary; target_faces: local triangles) and the statistics of the relaxation.
+// vertex, -1 temporary; target_faces: local triangles; target_uv: the target disk the images
+// were located in, relaxed too unless stats.target_relaxed is false) and the statistics.
 //
 // For the smooth stage: a source vertex g of part k has an image iff some i has
 // vertices[i] == g and target_face[i] >= 0; the target point is
@@ -51,6 +52,13 @@ struct PartMapStats {
   int floored_weights = 0;           ///< weight updates that hit the positivity floor
   int outside_vertices = 0;          ///< images moved onto the target disk's boundary
   int temporary_images = 0;          ///< real source vertices whose image is on a fan triangle
+  /// Whether the target disk was relaxed too (then target_uv differs from the embedding), and
+  /// the target side's mapping error (its vertices against the source skeleton) and stretch.
+  bool target_relaxed = false;
+  double target_mapping_error_initial = 0;
+  double target_mapping_error_final = 0;
+  double target_stretch_initial = 0;
+  double target_stretch_final = 0;
 };
 
 struct PartMap {
@@ -64,6 +72,7 @@ struct PartMap {
   std::vector<double> outside;        ///< #n: distance outside the target disk, 0 inside
   std::vector<int> target_vertices;   ///< #m: global target vertex per target local vertex
   Eigen::MatrixXi target_faces;       ///< target local triangles (#tf by 3)
+  Eigen::MatrixXd target_uv;          ///< #m by 2 target disk positions the images refer to
   PartMapStats stats;
 };
 

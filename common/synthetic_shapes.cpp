@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <queue>
 #include <random>
+#include <string>
 #include <unordered_map>
 
 #include "common/errors.h"
@@ -716,6 +718,9 @@ SyntheticShape make_star(const StarOptions& o) {
 
 namespace {
 
+const char* const kQuadrupedNames[kQuadrupedLimbs] = {
+    "head", "tail", "front_left_foot", "front_right_foot", "hind_left_foot", "hind_right_foot"};
+
 std::vector<SyntheticBone> quadruped_bones(const QuadrupedOptions& o, std::vector<Vec3>* joints) {
   const double hl = 0.5 * o.body_length;
   std::vector<SyntheticBone> bones;
@@ -767,11 +772,10 @@ SyntheticShape make_quadruped(const QuadrupedOptions& o) {
       throw InvalidInputError(who, "limb radii must be smaller than body_radius");
   std::vector<Vec3> joints;
   const auto bones = quadruped_bones(o, &joints);
-  static const char* kNames[kQuadrupedLimbs] = {
-      "head", "tail", "front_left_foot", "front_right_foot", "hind_left_foot", "hind_right_foot"};
   std::vector<LimbSpec> limbs;
   for (int l = 0; l < kQuadrupedLimbs; ++l)
-    limbs.push_back(limb_spec(bones, l, kNames[l], joints[static_cast<size_t>(l)], o.mesh.blend));
+    limbs.push_back(
+        limb_spec(bones, l, kQuadrupedNames[l], joints[static_cast<size_t>(l)], o.mesh.blend));
   return build_shape(who, bones, limbs, o.mesh);
 }
 
@@ -814,17 +818,15 @@ SyntheticShape pose_shape(const SyntheticShape& rest,
 
 SyntheticShape pose_quadruped(const SyntheticShape& rest, const QuadrupedOptions& rest_options,
                               const QuadrupedPose& new_pose) {
-  static const char* kNames[kQuadrupedLimbs] = {
-      "head", "tail", "front_left_foot", "front_right_foot", "hind_left_foot", "hind_right_foot"};
   if (rest.tip_names.size() != static_cast<size_t>(kQuadrupedLimbs))
     throw InvalidInputError(
         "pose_quadruped",
         "shape is not a quadruped (" + std::to_string(rest.tip_names.size()) + " limbs)");
   for (int l = 0; l < kQuadrupedLimbs; ++l)
-    if (rest.tip_names[static_cast<size_t>(l)] != kNames[l])
+    if (rest.tip_names[static_cast<size_t>(l)] != kQuadrupedNames[l])
       throw InvalidInputError("pose_quadruped", "limb " + std::to_string(l) + " is '" +
                                                     rest.tip_names[static_cast<size_t>(l)] +
-                                                    "', expected '" + kNames[l] + "'");
+                                                    "', expected '" + kQuadrupedNames[l] + "'");
   const QuadrupedPose& r = rest_options.pose;
   std::vector<Eigen::Matrix3d> R(kQuadrupedLimbs);
   R[0] = rotation_z(new_pose.neck_angle - r.neck_angle);

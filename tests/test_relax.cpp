@@ -342,6 +342,16 @@ TEST(Relax, DifferentTriangulationOfTheSameShape) {
   tr.rotation = random_rotation(3);
   tr.scale = 1.3;
   Problem p = make_problem(capsule(0.06).mesh, capsule(0.05).mesh, tr);
+  {
+    RelaxOptions o0;
+    o0.max_iterations = 0;
+    PartMapSet m0 = run_relax(o0, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+    for (const auto& pm : m0.parts) {
+      const auto [mean, mx] = image_error(p, pm);
+      std::cerr << "initial part " << pm.id << ": image error mean " << mean / mean_edge_length(p.target)
+                << " max " << mx / mean_edge_length(p.target) << "\n";
+    }
+  }
   PartMapSet maps = run_relax(RelaxOptions(), p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   const double h = mean_edge_length(p.target);
   for (const auto& pm : maps.parts) {

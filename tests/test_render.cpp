@@ -454,7 +454,8 @@ TEST(MeshIoColors, PlyAndCoffVertexColoursAreRead) {
                                       "0 0 0 1 0.5 0\n1 0 0 0 0.25 1\n0 1 0 0.5 0.5 0.5\n3 0 1 2\n");
   const RawMesh rawf = read_mesh_raw(fply);
   ASSERT_EQ(rawf.colors.size(), 3u) << "float PLY colours";
-  EXPECT_TRUE(rawf.colors[1].isApprox(Eigen::Vector3d(0, 0.25, 1), 1e-6)) << "float PLY colour";
+  EXPECT_TRUE(near_color(rawf.colors[1], Eigen::Vector3d(0, 0.25, 1), 1.0 / 255))
+      << "float PLY colour (8-bit precision through OpenMesh): " << str(rawf.colors[1]);
 }
 
 TEST(RenderStage, SkeletonParsingAndScene) {

@@ -287,13 +287,17 @@ TEST(Skelmatch, LeftAndRightAreDistinguished) {
   expect_pair(m, Q.head, id(Q.head), "head");
   expect_pair(m, Q.tail, id(Q.tail), "tail");
 
-  // Without the extrinsic term the mirror and the rotated copy look the same (same intrinsic
-  // data, same node ids), so they get the same pairs and one of them must be wrong.
+  // Without the extrinsic term the electors cannot tell left from right: their vote on the
+  // left front leg is split; with it the vote is decisive.
   SkelmatchOptions blind;
   blind.orientation_weight = 0;
-  Skeleton Tr = transform(Q.s, some_rotation(), 1.0, Eigen::Vector3d::Zero(), perm);
-  EXPECT_EQ(pairs_str(run_skelmatch(blind, Q.s, T, nullptr)),
-            pairs_str(run_skelmatch(blind, Q.s, Tr, nullptr)));
+  const FeaturePair* p = find_pair(m, Q.lf);
+  ASSERT_NE(p, nullptr);
+  EXPECT_GT(p->confidence, 0.9);
+  SkeletonMatch mb = run_skelmatch(blind, Q.s, T, nullptr);
+  p = find_pair(mb, Q.lf);
+  ASSERT_NE(p, nullptr);
+  EXPECT_LT(p->confidence, 0.6);
 }
 
 TEST(Skelmatch, ToleratesAPoseChange) {

@@ -7,9 +7,8 @@
 #include <functional>
 #include <iomanip>
 #include <sstream>
+#include <memory>
 #include <thread>
-#include <cstdio>
-#include <cstdlib>
 
 #include "common/disk_embedding.h"
 #include "common/errors.h"
@@ -53,15 +52,134 @@ std::string fmt(double x, int precision = 4) {
   return os.str();
 }
 
-// The state of the source disk that the reweighting and the energy need.
+// What the reweighting and the energy need about one disk's current state.
 struct Evaluation {
-  std::vector<PointLocation> where;  // per source local vertex, in the target disk
-  Eigen::MatrixXd p2;                // #n by 3 target-skeleton points of the images
+  std::vector<PointLocation> where;  // per local vertex, in the other disk
+  Eigen::MatrixXd p2;                // #n by 3 other-skeleton points of the images
   StretchResult stretch;
   double M = 1;                      // inlier mean of the vertex stretch
   double mapping_error = 0;          // mean e_i over real vertices
-  double mean_stretch_ratio = 0;     // mean sigma_i / M_0 over real vertices
+  double mean_stretch = 0;           // mean sigma_i over real vertices
 };
+
+// One disk being relaxed against the other.
+struct Side {
+  const PartMesh* mesh = nullptr;
+  Eigen::MatrixXd uv;
+  EdgeWeights w;
+  std::unique_ptr<DiskSolver> solver;
+  std::unique_ptr<TriangleLocator> locator;  // of this disk, for the other side's queries
+  std::vector<char> fixed;
+  const Eigen::MatrixXd* goal = nullptr;        // per local vertex: point on the other skeleton
+  const Eigen::MatrixXd* own_points = nullptr;  // per local vertex: point on its own skeleton
+  double invD = 1;                              // 1 / D of the other skeleton
+  std::vector<int> hint;                        // location hints in the other disk
+  Evaluation ev;
+  double M0 = 1;
+  int floored = 0;
+  double locate_seconds = 0;
+};
+
+void init_side(Side& s, const PartMesh& pm, const Eigen::MatrixXd& uv, const Eigen::MatrixXd& goal,
+               const Eigen::MatrixXd& own_points, double D, DiskSolverKind kind) {
+  s.mesh = &pm;
+  s.uv = uv;
+  s.goal = &goal;
+  s.own_points = &own_points;
+  s.invD = 1.0 / D;
+  // w^0: mean-value weights of the embedded disk (2D): they reproduce it exactly.
+  s.w = mean_value_weights(uv, pm.mesh.F);
+  normalize_rows(s.w);
+  s.fixed.assign(static_cast<size_t>(pm.num_vertices()), 0);
+  for (int c : pm.circle) s.fixed[static_cast<size_t>(c)] = 1;
+  DiskSolverOptions so;
+  so.kind = kind;
+  s.solver = std::make_unique<DiskSolver>(s.w, pm.circle, so);
+  // Re-solve once with w^0 so that uv is exactly the solver's fixed point (removes the
+  // round-off between the stored embedding and the solution for its own weights).
+  s.solver->solve(s.w, s.uv);
+  s.locator = std::make_unique<TriangleLocator>(s.uv, pm.mesh.F);
+  s.hint.assign(static_cast<size_t>(pm.num_vertices()), -1);
+}
+
+// Locates a's vertices in b's disk and measures a's stretch.
+void evaluate(Side& a, const Side& b) {
+  const int n = a.mesh->num_vertices();
+  Evaluation& ev = a.ev;
+  Stopwatch sw;
+  ev.where.resize(static_cast<size_t>(n));
+  ev.p2.resize(n, 3);
+  const Eigen::MatrixXi& FB = b.mesh->mesh.F;
+  for (int i = 0; i < n; ++i) {
+    const PointLocation loc = b.locator->locate(a.uv.row(i).transpose(), a.hint[static_cast<size_t>(i)]);
+    a.hint[static_cast<size_t>(i)] = loc.face;
+    ev.where[static_cast<size_t>(i)] = loc;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) p += loc.bary[k] * b.own_points->row(FB(loc.face, k)).transpose();
+    ev.p2.row(i) = p.transpose();
+  }
+  a.locate_seconds += sw.seconds();
+  ev.stretch = l2_stretch(a.mesh->mesh.V, a.uv, a.mesh->mesh.F);
+  ev.M = interquartile_inlier_mean(
+      std::vector<double>(ev.stretch.vertex.data(), ev.stretch.vertex.data() + n));
+  if (!(ev.M > 0)) ev.M = 1;
+  double em = 0, es = 0;
+  const int nr = a.mesh->num_real_vertices;
+  for (int i = 0; i < nr; ++i) {
+    em += (a.goal->row(i) - ev.p2.row(i)).norm() * a.invD;
+    es += ev.stretch.vertex[i];
+  }
+  ev.mapping_error = em / std::max(1, nr);
+  ev.mean_stretch = es / std::max(1, nr);
+}
+
+double energy(const Side& s, const RelaxOptions& o) {
+  return o.mapping_weight * s.ev.mapping_error + o.stretch_weight * s.ev.mean_stretch / s.M0;
+}
+
+// eq. 3.8 on every interior row (with the step exponent), then eq. 3.6, then the floor.
+void reweight(Side& s, const RelaxOptions& o, const std::string& label, int it) {
+  const int n = s.mesh->num_vertices();
+  EdgeWeights& w = s.w;
+  const Evaluation& ev = s.ev;
+  const bool unit_step = o.step == 1.0;
+  for (int i = 0; i < n; ++i) {
+    if (s.fixed[static_cast<size_t>(i)]) continue;
+    const int b = w.offset[static_cast<size_t>(i)], e = w.offset[static_cast<size_t>(i) + 1];
+    double wmax = 0;
+    for (int q = b; q < e; ++q) {
+      const int j = w.neighbor[static_cast<size_t>(q)];
+      const double Em = (s.goal->row(i) - ev.p2.row(j)).norm() * s.invD;
+      const double Es = ev.stretch.vertex[j] / ev.M;
+      const double den = o.mapping_weight * Em + o.stretch_weight * Es;
+      if (!(den > 0) || !std::isfinite(den))
+        throw AlgorithmError("relax_part: " + label + ": reweighting denominator " + fmt(den) +
+                             " is not positive on edge (" + std::to_string(i) + ", " +
+                             std::to_string(j) + ") in iteration " + std::to_string(it));
+      double& x = w.weight[static_cast<size_t>(q)];
+      x = unit_step ? x / den : x * std::pow(den, -o.step);
+      wmax = std::max(wmax, x);
+    }
+    double sum = 0;
+    const double floor = wmax * o.weight_floor;
+    for (int q = b; q < e; ++q) {
+      double& x = w.weight[static_cast<size_t>(q)];
+      if (x < floor) {
+        x = floor;
+        ++s.floored;
+      }
+      sum += x;
+    }
+    for (int q = b; q < e; ++q) {
+      double& x = w.weight[static_cast<size_t>(q)];
+      x /= sum;
+      if (!(x > 0) || !std::isfinite(x))
+        throw AlgorithmError("relax_part: " + label + ": weight of edge (" + std::to_string(i) +
+                             ", " + std::to_string(w.neighbor[static_cast<size_t>(q)]) +
+                             ") is not positive in iteration " + std::to_string(it));
+    }
+  }
+}
 
 }  // namespace
 
@@ -91,158 +209,103 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
   Stopwatch total;
   const PartMesh& S = in.source;
   const PartMesh& T = in.target;
-  const int n = S.num_vertices();
-  const Eigen::MatrixXi& FS = S.mesh.F;
-  const Eigen::MatrixXi& FT = T.mesh.F;
-  if (in.source_uv.rows() != n || in.goal.rows() != n ||
+  const bool both = o.relax_target;
+  if (in.source_uv.rows() != S.num_vertices() || in.goal.rows() != S.num_vertices() ||
       in.target_uv.rows() != T.num_vertices() ||
-      in.target_skeleton_points.rows() != T.num_vertices())
+      in.target_skeleton_points.rows() != T.num_vertices() ||
+      (both && (in.target_goal.rows() != T.num_vertices() ||
+                in.source_skeleton_points.rows() != S.num_vertices())))
     throw AlgorithmError("relax_part: " + label + ": input sizes do not match the part meshes");
-  if (!(in.D > 0)) throw AlgorithmError("relax_part: " + label + ": D must be positive");
-  const double wm = o.mapping_weight, ws = o.stretch_weight;
-  const double invD = 1.0 / in.D;
+  if (!(in.D > 0) || (both && !(in.D_source > 0)))
+    throw AlgorithmError("relax_part: " + label + ": D must be positive");
+  const DiskSolverKind kind = disk_solver_kind_from_string(o.solver);
 
-  // w^0: mean-value weights of the embedded source disk (2D): they reproduce it exactly.
-  MeanValueReport mvr;
-  EdgeWeights w = mean_value_weights(in.source_uv, FS, &mvr);
-  normalize_rows(w);
-  std::vector<char> fixed(static_cast<size_t>(n), 0);
-  for (int c : S.circle) fixed[static_cast<size_t>(c)] = 1;
-  DiskSolverOptions so;
-  so.kind = disk_solver_kind_from_string(o.solver);
-  DiskSolver solver(w, S.circle, so);
-  TriangleLocator locator(in.target_uv, FT);
-  std::vector<int> hint(static_cast<size_t>(n), -1);
-  double locate_seconds = 0;
-  double M0 = 1;
-
-  auto evaluate = [&](const Eigen::MatrixXd& uv) {
-    Evaluation ev;
-    Stopwatch sw;
-    ev.where.resize(static_cast<size_t>(n));
-    ev.p2.resize(n, 3);
-    for (int i = 0; i < n; ++i) {
-      const PointLocation loc = locator.locate(uv.row(i).transpose(), hint[static_cast<size_t>(i)]);
-      hint[static_cast<size_t>(i)] = loc.face;
-      ev.where[static_cast<size_t>(i)] = loc;
-      Eigen::Vector3d p = Eigen::Vector3d::Zero();
-      for (int k = 0; k < 3; ++k) p += loc.bary[k] * in.target_skeleton_points.row(FT(loc.face, k)).transpose();
-      ev.p2.row(i) = p.transpose();
-    }
-    locate_seconds += sw.seconds();
-    ev.stretch = l2_stretch(S.mesh.V, uv, FS);
-    ev.M = interquartile_inlier_mean(std::vector<double>(ev.stretch.vertex.data(),
-                                                         ev.stretch.vertex.data() + n));
-    if (!(ev.M > 0)) ev.M = 1;
-    double em = 0, es = 0;
-    for (int i = 0; i < S.num_real_vertices; ++i) {
-      em += (in.goal.row(i) - ev.p2.row(i)).norm() * invD;
-      es += ev.stretch.vertex[i];
-    }
-    const double nr = std::max(1, S.num_real_vertices);
-    ev.mapping_error = em / nr;
-    ev.mean_stretch_ratio = es / nr;  // divided by M0 by the caller
-    return ev;
-  };
-  auto energy = [&](const Evaluation& ev) {
-    return wm * ev.mapping_error + ws * ev.mean_stretch_ratio / M0;
-  };
-
-  Eigen::MatrixXd uv = in.source_uv;
-  // Re-solve once with w^0 so that uv is exactly the solver's fixed point (removes the tiny
-  // difference between the stored embedding and the solution for its own weights).
-  solver.solve(w, uv);
-  Evaluation ev = evaluate(uv);
-  M0 = ev.M;
+  Side src, tgt;
+  init_side(src, S, in.source_uv, in.goal, in.source_skeleton_points, in.D, kind);
+  if (both) {
+    init_side(tgt, T, in.target_uv, in.target_goal, in.target_skeleton_points, in.D_source, kind);
+  } else {
+    // Static target: only its disk and skeleton points are used.
+    tgt.mesh = &T;
+    tgt.uv = in.target_uv;
+    tgt.own_points = &in.target_skeleton_points;
+    tgt.locator = std::make_unique<TriangleLocator>(tgt.uv, T.mesh.F);
+  }
+  if (!both) src.own_points = &in.target_skeleton_points;  // unused: no side locates in src
+  evaluate(src, tgt);
+  if (both) evaluate(tgt, src);
+  src.M0 = src.ev.M;
+  tgt.M0 = both ? tgt.ev.M : 1;
   PartMapStats st;
-  st.mapping_error_initial = ev.mapping_error;
-  st.stretch_initial = ev.stretch.l2;
-  double E = energy(ev);
+  st.target_relaxed = both;
+  st.mapping_error_initial = src.ev.mapping_error;
+  st.stretch_initial = src.ev.stretch.l2;
+  if (both) {
+    st.target_mapping_error_initial = tgt.ev.mapping_error;
+    st.target_stretch_initial = tgt.ev.stretch.l2;
+  }
+  auto total_energy = [&] { return energy(src, o) + (both ? energy(tgt, o) : 0.0); };
+  auto flips = [&](const Eigen::MatrixXd& us, const Eigen::MatrixXd* ut) {
+    int f = count_flips(us, S.mesh.F).total();
+    if (ut) f += count_flips(*ut, T.mesh.F).total();
+    return f;
+  };
+  double E = total_energy();
   st.energy_initial = E;
   st.stop_reason = "iteration cap";
   if (trace) {
-    trace->mapping_error.push_back(ev.mapping_error);
-    trace->stretch.push_back(ev.stretch.l2);
+    trace->mapping_error.push_back(src.ev.mapping_error);
+    trace->stretch.push_back(src.ev.stretch.l2);
     trace->energy.push_back(E);
     trace->max_displacement.push_back(0);
-    trace->flips.push_back(count_flips(uv, FS).total());
+    trace->flips.push_back(flips(src.uv, both ? &tgt.uv : nullptr));
   }
   Progress progress("relax " + label);
   const bool verbose = log_level() >= LogLevel::kVerbose;
-  int floored = 0;
   for (int it = 1; it <= o.max_iterations; ++it) {
-    // eq. 3.8 on every interior row, then eq. 3.6, then the floor.
-    for (int i = 0; i < n; ++i) {
-      if (fixed[static_cast<size_t>(i)]) continue;
-      const int b = w.offset[static_cast<size_t>(i)], e = w.offset[static_cast<size_t>(i) + 1];
-      double wmax = 0;
-      for (int q = b; q < e; ++q) {
-        const int j = w.neighbor[static_cast<size_t>(q)];
-        const double Em = (in.goal.row(i) - ev.p2.row(j)).norm() * invD;
-        const double Es = ev.stretch.vertex[j] / ev.M;
-        const double den = wm * Em + ws * Es;
-        if (!(den > 0) || !std::isfinite(den))
-          throw AlgorithmError("relax_part: " + label + ": reweighting denominator " + fmt(den) +
-                               " is not positive on edge (" + std::to_string(i) + ", " +
-                               std::to_string(j) + ") in iteration " + std::to_string(it));
-        double& x = w.weight[static_cast<size_t>(q)];
-        static const double lam = std::getenv("XPARAM_LAMBDA") ? std::atof(std::getenv("XPARAM_LAMBDA")) : 1.0;
-        x *= std::pow(den, -lam);
-        wmax = std::max(wmax, x);
-      }
-      double sum = 0;
-      const double floor = wmax * o.weight_floor;
-      for (int q = b; q < e; ++q) {
-        double& x = w.weight[static_cast<size_t>(q)];
-        if (x < floor) {
-          x = floor;
-          ++floored;
-        }
-        sum += x;
-      }
-      for (int q = b; q < e; ++q) {
-        double& x = w.weight[static_cast<size_t>(q)];
-        x /= sum;
-        if (!(x > 0) || !std::isfinite(x))
-          throw AlgorithmError("relax_part: " + label + ": weight of edge (" + std::to_string(i) +
-                               ", " + std::to_string(w.neighbor[static_cast<size_t>(q)]) +
-                               ") is not positive in iteration " + std::to_string(it));
-      }
+    reweight(src, o, label + " source", it);
+    if (both) reweight(tgt, o, label + " target", it);
+    Eigen::MatrixXd us = src.uv, ut;
+    src.solver->solve(src.w, us);
+    if (both) {
+      ut = tgt.uv;
+      tgt.solver->solve(tgt.w, ut);
     }
-    Eigen::MatrixXd uv2 = uv;
-    solver.solve(w, uv2);
-    const FlipCount fc = count_flips(uv2, FS);
-    if (trace) trace->flips.push_back(fc.total());
-    if (fc.total() > 0) {
+    const int nflip = flips(us, both ? &ut : nullptr);
+    if (trace) trace->flips.push_back(nflip);
+    if (nflip > 0) {
       log_warning(label + ": iteration " + std::to_string(it) + " folded " +
-                  std::to_string(fc.total()) + " triangles (numerical); undone, stopping");
-      st.stop_reason = "iteration " + std::to_string(it) + " folded the disk (undone)";
+                  std::to_string(nflip) + " triangles (numerical); undone, stopping");
+      st.stop_reason = "iteration " + std::to_string(it) + " folded a disk (undone)";
       break;
     }
-    Eigen::Index arg;
-    const double disp = (uv2 - uv).rowwise().norm().maxCoeff(&arg);
-    if (std::getenv("XPARAM_DEBUG"))
-      std::fprintf(stderr, "it %d: max disp %g at %ld r=%g sigma=%g M=%g nb=%d\n", it, disp, (long)arg,
-                   uv2.row(arg).norm(), ev.stretch.vertex[arg], ev.M,
-                   w.offset[arg + 1] - w.offset[arg]);
-    uv = std::move(uv2);
-    ev = evaluate(uv);
-    const double E2 = energy(ev);
+    double disp = (us - src.uv).rowwise().norm().maxCoeff();
+    src.uv = std::move(us);
+    if (both) {
+      disp = std::max(disp, (ut - tgt.uv).rowwise().norm().maxCoeff());
+      tgt.uv = std::move(ut);
+      tgt.locator->update_positions(tgt.uv);
+      src.locator->update_positions(src.uv);
+    }
+    evaluate(src, tgt);
+    if (both) evaluate(tgt, src);
+    const double E2 = total_energy();
     const double rel = std::abs(E2 - E) / std::max(std::abs(E), 1e-300);
     E = E2;
     st.iterations = it;
     st.max_displacement_last = disp;
     if (trace) {
-      trace->mapping_error.push_back(ev.mapping_error);
-      trace->stretch.push_back(ev.stretch.l2);
+      trace->mapping_error.push_back(src.ev.mapping_error);
+      trace->stretch.push_back(src.ev.stretch.l2);
       trace->energy.push_back(E);
       trace->max_displacement.push_back(disp);
     }
     progress.update(it,
-                    "mean mapping error " + fmt(ev.mapping_error) + ", mean stretch " +
-                        fmt(ev.mean_stretch_ratio / M0) + " (L2 " + fmt(ev.stretch.l2) +
-                        "), max displacement " + fmt(disp, 3) +
-                        (verbose ? ", flips " + std::to_string(fc.total()) : std::string()),
+                    "mean mapping error " + fmt(src.ev.mapping_error) +
+                        (both ? " (target " + fmt(tgt.ev.mapping_error) + ")" : std::string()) +
+                        ", mean stretch " + fmt(src.ev.mean_stretch / src.M0) + " (L2 " +
+                        fmt(src.ev.stretch.l2) + "), max displacement " + fmt(disp, 3) +
+                        (verbose ? ", flips " + std::to_string(nflip) : std::string()),
                     verbose);
     if (disp < o.displacement_tolerance && rel < o.energy_tolerance) {
       st.converged = true;
@@ -251,22 +314,29 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
       break;
     }
   }
-  st.mapping_error_final = ev.mapping_error;
-  st.stretch_final = ev.stretch.l2;
+  st.mapping_error_final = src.ev.mapping_error;
+  st.stretch_final = src.ev.stretch.l2;
+  if (both) {
+    st.target_mapping_error_final = tgt.ev.mapping_error;
+    st.target_stretch_final = tgt.ev.stretch.l2;
+  }
   st.energy_final = E;
-  st.floored_weights = floored;
-  const FlipCount fc = count_flips(uv, FS);
+  st.floored_weights = src.floored + tgt.floored;
+  const FlipCount fc = count_flips(src.uv, S.mesh.F);
   st.flipped = fc.flipped;
   st.degenerate = fc.degenerate;
 
+  const int n = S.num_vertices();
+  const Eigen::MatrixXi& FT = T.mesh.F;
   PartMap pm;
   pm.vertices = S.global_vertex;
-  pm.uv = uv;
+  pm.uv = src.uv;
   pm.target_vertices = T.global_vertex;
   pm.target_faces = FT;
+  pm.target_uv = tgt.uv;
   pm.point.resize(n, 3);
   for (int i = 0; i < n; ++i) {
-    const PointLocation& loc = ev.where[static_cast<size_t>(i)];
+    const PointLocation& loc = src.ev.where[static_cast<size_t>(i)];
     pm.local_face.push_back(loc.face);
     pm.target_face.push_back(T.global_face[static_cast<size_t>(loc.face)]);
     pm.bary.push_back(loc.bary);
@@ -280,19 +350,27 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     }
   }
   pm.stats = st;
+  DiskSolverStats ss = src.solver->stats();
+  if (both) {
+    const DiskSolverStats& ts = tgt.solver->stats();
+    ss.factorizations += ts.factorizations;
+    ss.iterations += ts.iterations;
+    ss.factor_seconds += ts.factor_seconds;
+    ss.solve_seconds += ts.solve_seconds;
+  }
+  const double locate_seconds = src.locate_seconds + tgt.locate_seconds;
   if (trace) {
-    trace->seconds_solve = solver.stats().factor_seconds + solver.stats().solve_seconds;
+    trace->seconds_solve = ss.factor_seconds + ss.solve_seconds;
     trace->seconds_locate = locate_seconds;
     trace->seconds_total = total.seconds();
-    trace->factorizations = solver.stats().factorizations;
-    trace->solver_iterations = solver.stats().iterations;
+    trace->factorizations = ss.factorizations;
+    trace->solver_iterations = ss.iterations;
   }
   log_verbose(label + ": " + std::to_string(n) + " source vertices, " +
-              std::to_string(solver.stats().factorizations) + " factorizations, " +
-              std::to_string(solver.stats().iterations) + " BiCGSTAB steps, solve " +
-              fmt(solver.stats().factor_seconds + solver.stats().solve_seconds, 3) +
-              " s, locate " + fmt(locate_seconds, 3) + " s, total " + fmt(total.seconds(), 3) +
-              " s");
+              std::to_string(ss.factorizations) + " factorizations, " +
+              std::to_string(ss.iterations) + " BiCGSTAB steps, solve " +
+              fmt(ss.factor_seconds + ss.solve_seconds, 3) + " s, locate " +
+              fmt(locate_seconds, 3) + " s, total " + fmt(total.seconds(), 3) + " s");
   return pm;
 }
 
@@ -329,13 +407,21 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
                                                        " vertices)");
   if (!(tsk.D > 0))
     throw InvalidInputError(files.target_skeleton, "has a non-positive skeleton length D");
-  if (match.source_to_target.size() != ssk.nodes.size())
-    throw InvalidInputError(files.match, "does not map every source skeleton node");
+  if (match.source_to_target.size() != ssk.nodes.size() ||
+      match.target_to_source.size() != tsk.nodes.size())
+    throw InvalidInputError(files.match, "does not map every skeleton node");
+  if (!(ssk.D > 0))
+    throw InvalidInputError(files.source_skeleton, "has a non-positive skeleton length D");
   // Per source vertex: where its skeleton coordinate lands on the target skeleton.
   std::vector<Eigen::Vector3d> goal_global(static_cast<size_t>(source.num_vertices()));
   for (int v = 0; v < source.num_vertices(); ++v)
     goal_global[static_cast<size_t>(v)] =
         map_source_coordinate(match, ssk, ssk.vertex_coord[static_cast<size_t>(v)]);
+
+  std::vector<Eigen::Vector3d> target_goal_global(static_cast<size_t>(target.num_vertices()));
+  for (int v = 0; v < target.num_vertices(); ++v)
+    target_goal_global[static_cast<size_t>(v)] =
+        map_target_coordinate(match, tsk, tsk.vertex_coord[static_cast<size_t>(v)]);
 
   std::vector<RelaxPartInput> out(seg.parts.size());
   for (size_t k = 0; k < seg.parts.size(); ++k) {
@@ -375,6 +461,12 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
     fill(in.target, p.target.boundaries,
          [&](int g) { return tsk.vertex_coord[static_cast<size_t>(g)].point; },
          in.target_skeleton_points);
+    fill(in.source, p.source.boundaries,
+         [&](int g) { return ssk.vertex_coord[static_cast<size_t>(g)].point; },
+         in.source_skeleton_points);
+    fill(in.target, p.target.boundaries,
+         [&](int g) { return target_goal_global[static_cast<size_t>(g)]; }, in.target_goal);
+    in.D_source = ssk.D;
   }
   return out;
 }

@@ -1,12 +1,11 @@
-// Relaxation of the source disks against the target disks (thesis §3.4.2, eqs. 3.8-3.10):
-// iterative reweighting of the source part's one-ring weights by the mapping error (distance on
-// the target skeleton between where a vertex's own skeleton coordinate maps and where its
-// neighbour currently lands) and the stretch error, re-solving eq. 3.3 each time. The target
-// disks stay as embedded.
+// Relaxation of the part disks against each other (thesis §3.4.2, eqs. 3.8-3.10): iterative
+// reweighting of a disk's one-ring weights by the mapping error (distance on the other mesh's
+// skeleton between where a vertex's own skeleton coordinate maps and where its neighbour
+// currently lands) and the stretch error, re-solving eq. 3.3 each time.
 //
-// Per part and iteration k (w^0: the mean-value weights of the embedded source disk itself,
-// computed in 2D, which reproduce the embedding exactly by linear precision, so the embed
-// stage's final weights need not be stored):
+// Per part and iteration k, for the source disk (w^0: the mean-value weights of the embedded
+// disk itself, computed in 2D, which reproduce the embedding exactly by linear precision, so
+// the embed stage's final weights need not be stored):
 //   p1_i   = map_source_coordinate(match, S_skel, S_skel.vertex_coord[v_i])       (fixed)
 //   p2_j   = target-skeleton point of the target surface point where u_j lands: u_j located
 //            in the target disk, the barycentric interpolation of the target skeleton's
@@ -14,17 +13,31 @@
 //   E_m(i,j) = |p1_i - p2_j| / D_target                                           (eq. 3.9)
 //   E_s(j)   = sigma_j / M, sigma the per-vertex L2 stretch of the source disk, M the mean of
 //              the IQR inliers of all sigma (Q1 - 1.5 IQR .. Q3 + 1.5 IQR)            (eq. 3.10)
-//   w'_ij    = w_ij / (w_m E_m(i,j) + w_s E_s(j)), normalised per row, floored     (eq. 3.8)
-// Temporary fan vertices get the mean of their loop's vertices' skeleton points (both p1 and
-// the target-skeleton points), so E_m is defined everywhere.
+//   w'_ij    = w_ij * (w_m E_m(i,j) + w_s E_s(j))^(-step), normalised per row, floored
+//              (eq. 3.8 is step = 1)
+// Temporary fan vertices get the mean of their loop's vertices' skeleton points, so E_m is
+// defined everywhere.
 //
-// Energy (for the stop rule and the report): E = w_m * mean_i e_i + w_s * mean_i sigma_i / M_0
-// over the real source vertices, e_i = |p1_i - p2_i| / D the mapping error of vertex i and M_0
-// the inlier mean of the initial stretch. Stop when both the largest vertex displacement of an
-// iteration is below `displacement_tolerance` (the disk has radius 1) and the relative energy
-// change is below `energy_tolerance`, or after `max_iterations`. An iteration that folds the
-// source disk (impossible in exact arithmetic: positive weights, convex boundary) is undone
-// and ends the relaxation.
+// With relax_target (the default), the target disk is relaxed the same way at the same time,
+// with the roles swapped (map_target_coordinate, the source skeleton, D_source), each disk
+// against the other's previous state ("improve the result on the source and target", §3.4.2).
+// Why: the stretch term keeps changing a disk (it is a continued YBS iteration), so relaxing
+// only the source moves it away from an identical target: on a 1000-vertex capsule half
+// against an identical copy the one-sided relaxation drifted to a mean image error of 0.3-3.4
+// edge lengths (depending on `step`); relaxing both keeps the identity exactly, and a rotated
+// and scaled copy to round-off.
+//
+// Why step < 1: eq. 3.8 is an integral controller on the weights; with step = 1 it oscillated
+// with period 2 after ~30 iterations on that capsule half (vertices jumping by 0.1 disk radius
+// between iterations, the stretch rising from 1.40 to 1.85). step = 0.25 is stable there.
+//
+// Energy (for the stop rule and the report), per disk: E = w_m * mean_i e_i +
+// w_s * mean_i sigma_i / M_0 over the real vertices, e_i = |p1_i - p2_i| / D the mapping error
+// of vertex i and M_0 the inlier mean of the initial stretch; the two disks' energies are added.
+// Stop when both the largest vertex displacement of an iteration is below
+// `displacement_tolerance` (the disk has radius 1) and the relative energy change is below
+// `energy_tolerance`, or after `max_iterations`. An iteration that folds a disk (impossible in
+// exact arithmetic: positive weights, convex boundary) is undone and ends the relaxation.
 #pragma once
 
 #include <string>
@@ -47,6 +60,10 @@ struct RelaxOptions {
   /// w_s of eq. 3.8: weight of the stretch error; the thesis sets it a little above w_m
   /// (the mapping error has no orientation information).
   double stretch_weight = 1.2;
+  /// Exponent of the reweighting factor (1: eq. 3.8 as printed, which oscillates; see above).
+  double step = 0.25;
+  /// Relax the target disk too, symmetrically (see above); false: the target stays as embedded.
+  bool relax_target = true;
   /// Iteration cap.
   int max_iterations = 100;
   /// Converged when the largest source vertex displacement of an iteration is below this
@@ -62,7 +79,8 @@ struct RelaxOptions {
   /// Worker threads over the part pairs (results do not depend on it).
   int threads = 2;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxOptions, mapping_weight, stretch_weight, max_iterations,
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxOptions, mapping_weight, stretch_weight, step,
+                                   relax_target, max_iterations,
                                    displacement_tolerance, energy_tolerance, weight_floor, solver,
                                    threads)
 
@@ -76,13 +94,20 @@ struct RelaxPartInput {
                                ///< vertex's skeleton coordinate maps to
   Eigen::MatrixXd target_skeleton_points;  ///< #target local by 3: skeleton point of each target
                                            ///< local vertex (vertex_coord[].point)
-  double D = 1;                ///< normaliser of E_m: the target skeleton's D
+  double D = 1;                ///< normaliser of the source's E_m: the target skeleton's D
+  // For relax_target (the roles swapped):
+  Eigen::MatrixXd target_goal;  ///< #target local by 3: the source-skeleton point each target
+                                ///< vertex's skeleton coordinate maps to
+  Eigen::MatrixXd source_skeleton_points;  ///< #source local by 3: skeleton point of each source
+                                           ///< local vertex
+  double D_source = 1;          ///< normaliser of the target's E_m: the source skeleton's D
 };
 
-/// Per-iteration record (for tests and benchmarks).
+/// Per-iteration record (for tests and benchmarks); entry 0 is the initial state. Mapping
+/// error and stretch of the source disk; energy of both disks.
 struct RelaxTrace {
   std::vector<double> mapping_error, stretch, energy, max_displacement;
-  std::vector<int> flips;  ///< flipped + degenerate source triangles after each solve
+  std::vector<int> flips;  ///< flipped + degenerate triangles of both disks after each solve
   double seconds_solve = 0, seconds_locate = 0, seconds_total = 0;
   int factorizations = 0, solver_iterations = 0;
 };

@@ -285,8 +285,35 @@ void clean_face_labels(const Mesh& mesh, const FaceGraph& g, std::vector<int>& f
 
 bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vector<int>& fl,
                                 int a, int b, const Eigen::Vector3d& axis, double band,
-                                double* loop_length) {
+                                double* loop_length, std::string* why) {
   const int nf = mesh.num_faces(), nv = mesh.num_vertices();
+  std::vector<char> dbg_band;
+  auto fail = [&](const char* reason) {
+    if (why) {
+      *why = reason;
+      if (getenv("SEG_DEBUG") && !dbg_band.empty()) {
+        const FaceSetTopology t = face_set_topology(mesh, g, dbg_band);
+        std::vector<char> sa(static_cast<size_t>(nf));
+        for (int f = 0; f < nf; ++f) sa[static_cast<size_t>(f)] = fl[static_cast<size_t>(f)] == a;
+        const FaceSetTopology ta = face_set_topology(mesh, g, sa);
+        for (const auto& loop : boundary_loops(mesh, g, dbg_band)) {
+          std::map<std::string, int> cnt;
+          for (size_t i = 0; i < loop.size(); ++i) {
+            const int o = face_with_half_edge(mesh, g, loop[(i + 1) % loop.size()], loop[i]);
+            const int l = o >= 0 ? fl[static_cast<size_t>(o)] : -9;
+            cnt[l == a ? "a" : l == b ? "b" : "other"]++;
+          }
+          *why += " {loop " + std::to_string(loop.size());
+          for (auto& [k, v] : cnt) *why += " " + k + ":" + std::to_string(v);
+          *why += "}";
+        }
+        *why += " [band faces " + std::to_string(t.faces) + " comps " + std::to_string(t.components) +
+                " loops " + std::to_string(t.boundaries) + " euler " + std::to_string(t.euler) +
+                "; part a loops " + std::to_string(ta.boundaries) + " comps " + std::to_string(ta.components) + "]";
+      }
+    }
+    return false;
+  };
   // Seam vertices and their centroid.
   std::vector<int> seam;
   for (int v = 0; v < nv; ++v) {
@@ -297,11 +324,27 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     }
     if (ha && hb) seam.push_back(v);
   }
-  if (seam.size() < 3 || axis.norm() <= 0) return false;
+  if (seam.size() < 3 || axis.norm() <= 0) return fail("seam too short");
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (int v : seam) centre += pos(mesh, v);
   centre /= static_cast<double>(seam.size());
-  const Eigen::Vector3d n = axis.normalized();
+  // The winding axis: the normal of the seam's best-fit plane (the seam is a loop around the
+  // limb), oriented like `axis`; `axis` itself if the seam is degenerate.
+  Eigen::Vector3d n = axis.normalized();
+  {
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (int v : seam) {
+      const Eigen::Vector3d d = pos(mesh, v) - centre;
+      cov += d * d.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
+    const Eigen::Vector3d ev = es.eigenvalues();
+    if (ev(0) < 0.5 * ev(1)) {
+      Eigen::Vector3d pn = es.eigenvectors().col(0);
+      if (pn.dot(n) < 0) pn = -pn;
+      n = pn.normalized();
+    }
+  }
   Eigen::Vector3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
   // Band: a- and b-faces whose vertices are within `band` of the seam.
   std::vector<double> dist(static_cast<size_t>(nv), kInf);
@@ -317,11 +360,17 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
   for (int v : touched)
     for (int f : g.vertex_faces[static_cast<size_t>(v)]) {
       if (ab[static_cast<size_t>(f)] != 0 || in_band[static_cast<size_t>(f)]) continue;
-      bool all = true;
-      for (int k = 0; k < 3; ++k) all = all && dist[static_cast<size_t>(mesh.F(f, k))] <= band;
-      if (!all) continue;
-      in_band[static_cast<size_t>(f)] = 1;
+      bool all = true, seam_face = false;
+      for (int k = 0; k < 3; ++k) {
+        const double d = dist[static_cast<size_t>(mesh.F(f, k))];
+        all = all && d <= band;
+        seam_face = seam_face || d == 0;
+      }
+      // Every face at the seam is in the band (so that the band holds every a-b adjacency,
+      // however long the triangles), and faces within `band` of it.
+      if (all || seam_face) in_band[static_cast<size_t>(f)] = 1;
     }
+  dbg_band = in_band;
   std::vector<std::array<int, 3>> band_faces;
   for (int f = 0; f < nf; ++f)
     if (in_band[static_cast<size_t>(f)]) {
@@ -337,7 +386,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
       band_faces.push_back(lf);
     }
   const int m = static_cast<int>(global.size());
-  if (m < 3) return false;
+  if (m < 3) return fail("empty band");
   std::vector<double> theta(static_cast<size_t>(m));
   for (int i = 0; i < m; ++i) {
     const Eigen::Vector3d d = pos(mesh, global[static_cast<size_t>(i)]) - centre;
@@ -374,7 +423,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
         sources.push_back(u);
         break;
       }
-  if (sources.empty()) return false;
+  if (sources.empty()) return fail("the band does not go around the axis");
   double best = kInf;
   std::vector<int> best_cycle;
   std::vector<double> d2(static_cast<size_t>(2 * m));
@@ -409,11 +458,24 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
       for (int x = goal; x != 2 * s; x = pred[static_cast<size_t>(x)]) best_cycle.push_back(x / 2);
     }
   }
-  if (best_cycle.size() < 3) return false;
+  if (best_cycle.size() < 3) return fail("no loop around the axis");
   {
     std::vector<int> sorted = best_cycle;
     std::sort(sorted.begin(), sorted.end());
-    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return false;  // not simple
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return fail("the shortest loop is not simple");  // not simple
+  }
+  if (getenv("SEG_DEBUG")) {
+    double wind = 0;
+    int crosses = 0;
+    for (size_t i = 0; i < best_cycle.size(); ++i) {
+      const int u = best_cycle[i], w = best_cycle[(i + 1) % best_cycle.size()];
+      double dt = theta[static_cast<size_t>(w)] - theta[static_cast<size_t>(u)];
+      if (std::abs(dt) > M_PI) ++crosses;
+      while (dt > M_PI) dt -= 2 * M_PI;
+      while (dt < -M_PI) dt += 2 * M_PI;
+      wind += dt;
+    }
+    fprintf(stderr, "DEBUG cycle %zu verts len %g winding %g crosses %d sources %zu\n", best_cycle.size(), best, wind / (2 * M_PI), crosses, sources.size());
   }
   std::vector<std::pair<int, int>> cycle_edges;
   for (size_t i = 0; i < best_cycle.size(); ++i) {
@@ -440,7 +502,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     }
     any_b = any_b || fl[static_cast<size_t>(f)] == b;
   }
-  if (!any_a || !any_b) return false;
+  if (!any_a || !any_b) return fail("a part lies entirely in the band");
   while (!stack.empty()) {
     const int f = stack.back();
     stack.pop_back();
@@ -448,7 +510,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
       const int o = g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)];
       if (o < 0 || reached[static_cast<size_t>(o)] || ab[static_cast<size_t>(o)] != 0 || on_cycle(f, k))
         continue;
-      if (!in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == b) return false;  // leaks
+      if (!in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == b) return fail("the loop does not separate the parts");  // leaks
       reached[static_cast<size_t>(o)] = 1;
       stack.push_back(o);
     }
@@ -459,7 +521,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     if (!in_band[static_cast<size_t>(f)]) continue;
     (reached[static_cast<size_t>(f)] ? na : nb)++;
   }
-  if (nb == 0) return false;  // the loop does not cut the band: leave it
+  if (nb == 0) return fail("the loop does not cut the band");  // the loop does not cut the band: leave it
   for (int f = 0; f < nf; ++f) {
     if (!in_band[static_cast<size_t>(f)]) continue;
     const int l = reached[static_cast<size_t>(f)] ? a : b;

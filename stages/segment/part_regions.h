@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <array>
+#include <string>
 #include <vector>
 
 #include "common/mesh.h"
@@ -50,7 +51,7 @@ void clean_face_labels(const Mesh& mesh, const FaceGraph& g, std::vector<int>& f
 /// receives the new seam length.
 bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vector<int>& face_label,
                                 int a, int b, const Eigen::Vector3d& axis, double band,
-                                double* loop_length = nullptr);
+                                double* loop_length = nullptr, std::string* why = nullptr);
 
 /// Where the cores of the two parts of a cut meet on one mesh.
 struct CutSeam {

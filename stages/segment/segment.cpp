@@ -398,10 +398,14 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
           for (size_t c = 0; c < cuts.size(); ++c) {
             const auto& sc = ps.cut_sides[c];
             const Eigen::Vector3d axis = side == 0 ? cs[c].tangent : ct[c].tangent;
-            snapped += snap_seam_to_shortest_loop(m, g, fl, sc[0], sc[1], axis,
-                                                  std::max(min_band, o.cut_snap * seams[c].radius))
-                           ? 1
-                           : 0;
+            std::string why;
+            if (snap_seam_to_shortest_loop(m, g, fl, sc[0], sc[1], axis,
+                                           std::max(min_band, o.cut_snap * seams[c].radius),
+                                           nullptr, &why))
+              ++snapped;
+            else if (!why.empty())
+              log_verbose(std::string("segment: ") + (side == 0 ? "source" : "target") +
+                          " seam of cut " + str(static_cast<int>(c)) + " kept: " + why);
           }
           clean_face_labels(m, g, fl, ps.count);
           log_verbose(std::string("segment: ") + (side == 0 ? "source" : "target") + ": " +

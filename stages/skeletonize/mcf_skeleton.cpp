@@ -6,6 +6,7 @@
 #include <cmath>
 #include <ctime>
 #include <functional>
+#include <limits>
 #include <numeric>
 #include <queue>
 #include <sstream>
@@ -37,95 +38,90 @@ Vec3 to_eigen(const TriMesh::Point& p) { return Vec3(p[0], p[1], p[2]); }
 TriMesh::Point to_om(const Vec3& p) { return TriMesh::Point(p[0], p[1], p[2]); }
 
 // ---------------------------------------------------------------------------------------------
-// A static kd-tree over points for nearest-neighbour queries (median splits, implicit layout).
+// A static kd-tree over points (median splits, leaf buckets, a bounding box per node) for the
+// "is any point strictly inside this ball" queries of the shrinking-ball method.
 class KdTree {
  public:
   explicit KdTree(const std::vector<Vec3>& points) : pts_(points), idx_(points.size()) {
     std::iota(idx_.begin(), idx_.end(), 0);
-    axis_.assign(points.size(), 0);
-    build(0, static_cast<int>(idx_.size()));
+    if (!idx_.empty()) build(0, static_cast<int>(idx_.size()));
   }
 
-  // Index of the point nearest to q other than `skip` (-1 if none); *d2 = squared distance.
-  int nearest(const Vec3& q, int skip, double* d2) const {
-    int best = -1;
-    double best_d2 = std::numeric_limits<double>::infinity();
-    search(0, static_cast<int>(idx_.size()), q, skip, best, best_d2);
-    *d2 = best_d2;
-    return best;
+  // Any point other than `skip` at squared distance below r2 from q (the near side is searched
+  // first, so it tends to be a close one), or -1.
+  int any_within(const Vec3& q, double r2, int skip) const {
+    if (nodes_.empty()) return -1;
+    int stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+      const Node& n = nodes_[static_cast<size_t>(stack[--top])];
+      if (box_sq_dist(q, n.lo, n.hi) >= r2) continue;
+      if (n.left < 0) {
+        for (int i = n.begin; i < n.end; ++i) {
+          const int id = idx_[static_cast<size_t>(i)];
+          if (id != skip && (pts_[static_cast<size_t>(id)] - q).squaredNorm() < r2) return id;
+        }
+        continue;
+      }
+      const bool left_first = q[n.axis] < n.split;
+      stack[top++] = left_first ? n.right : n.left;
+      stack[top++] = left_first ? n.left : n.right;
+    }
+    return -1;
   }
 
  private:
-  void build(int b, int e) {
-    if (e - b <= 1) return;
-    Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-    for (int i = b; i < e; ++i) {
-      lo = lo.cwiseMin(pts_[static_cast<size_t>(idx_[static_cast<size_t>(i)])]);
-      hi = hi.cwiseMax(pts_[static_cast<size_t>(idx_[static_cast<size_t>(i)])]);
+  struct Node {
+    Vec3 lo, hi;
+    int left = -1, right = -1, begin = 0, end = 0, axis = 0;
+    double split = 0;
+  };
+  static constexpr int kLeaf = 8;
+
+  static double box_sq_dist(const Vec3& p, const Vec3& lo, const Vec3& hi) {
+    double s = 0;
+    for (int k = 0; k < 3; ++k) {
+      const double d = std::max({lo[k] - p[k], 0.0, p[k] - hi[k]});
+      s += d * d;
     }
+    return s;
+  }
+
+  int build(int b, int e) {
+    Node node;
+    node.lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+    node.hi = -node.lo;
+    for (int i = b; i < e; ++i) {
+      node.lo = node.lo.cwiseMin(pts_[static_cast<size_t>(idx_[static_cast<size_t>(i)])]);
+      node.hi = node.hi.cwiseMax(pts_[static_cast<size_t>(idx_[static_cast<size_t>(i)])]);
+    }
+    node.begin = b;
+    node.end = e;
+    const int id = static_cast<int>(nodes_.size());
+    nodes_.push_back(node);
+    if (e - b <= kLeaf) return id;
     int axis;
-    (hi - lo).maxCoeff(&axis);
+    (node.hi - node.lo).maxCoeff(&axis);
     const int m = (b + e) / 2;
     std::nth_element(idx_.begin() + b, idx_.begin() + m, idx_.begin() + e, [&](int x, int y) {
       const double a = pts_[static_cast<size_t>(x)][axis], c = pts_[static_cast<size_t>(y)][axis];
       return a < c || (a == c && x < y);
     });
-    axis_[static_cast<size_t>(m)] = axis;
-    build(b, m);
-    build(m + 1, e);
-  }
-
-  void search(int b, int e, const Vec3& q, int skip, int& best, double& best_d2) const {
-    if (e <= b) return;
-    const int m = (b + e) / 2;
-    const int id = idx_[static_cast<size_t>(m)];
-    const Vec3& p = pts_[static_cast<size_t>(id)];
-    if (id != skip) {
-      const double d2 = (p - q).squaredNorm();
-      if (d2 < best_d2 || (d2 == best_d2 && id < best)) {
-        best_d2 = d2;
-        best = id;
-      }
-    }
-    if (e - b == 1) return;
-    const int axis = axis_[static_cast<size_t>(m)];
-    const double diff = q[axis] - p[axis];
-    if (diff < 0) {
-      search(b, m, q, skip, best, best_d2);
-      if (diff * diff <= best_d2) search(m + 1, e, q, skip, best, best_d2);
-    } else {
-      search(m + 1, e, q, skip, best, best_d2);
-      if (diff * diff <= best_d2) search(b, m, q, skip, best, best_d2);
-    }
-  }
-
-  // Any point other than `skip` with squared distance to q below r2 (near side first), or -1.
- public:
-  int any_within(const Vec3& q, double r2, int skip) const {
-    return within(0, static_cast<int>(idx_.size()), q, r2, skip);
-  }
-
- private:
-  int within(int b, int e, const Vec3& q, double r2, int skip) const {
-    if (e <= b) return -1;
-    const int m = (b + e) / 2;
-    const int id = idx_[static_cast<size_t>(m)];
-    const Vec3& p = pts_[static_cast<size_t>(id)];
-    if (id != skip && (p - q).squaredNorm() < r2) return id;
-    if (e - b == 1) return -1;
-    const int axis = axis_[static_cast<size_t>(m)];
-    const double diff = q[axis] - p[axis];
-    const int near_b = diff < 0 ? b : m + 1, near_e = diff < 0 ? m : e;
-    const int far_b = diff < 0 ? m + 1 : b, far_e = diff < 0 ? e : m;
-    const int x = within(near_b, near_e, q, r2, skip);
-    if (x >= 0) return x;
-    if (diff * diff < r2) return within(far_b, far_e, q, r2, skip);
-    return -1;
+    const double split = pts_[static_cast<size_t>(idx_[static_cast<size_t>(m)])][axis];
+    const int l = build(b, m);
+    const int r = build(m, e);
+    Node& n = nodes_[static_cast<size_t>(id)];
+    n.left = l;
+    n.right = r;
+    n.axis = axis;
+    n.split = split;
+    return id;
   }
 
   const std::vector<Vec3>& pts_;
   std::vector<int> idx_;
-  std::vector<int> axis_;
+  std::vector<Node> nodes_;
 };
 
 // Area-weighted outward vertex normals (zero for isolated vertices).
@@ -197,23 +193,31 @@ class Contraction {
     has_pole_.assign(uf_.parent.size(), 0);
   }
 
+  // Collapses the input edges shorter than min_edge_length before the first step (the flow
+  // would do it after the first step anyway) and returns, per input vertex, whether it is still
+  // a vertex of the mesh.
+  std::vector<char> precollapse(int num_input) {
+    const int nc = collapse_short_edges();
+    tm_.garbage_collection();
+    log_verbose("mcf: collapsed " + std::to_string(nc) + " short input edges, " +
+                std::to_string(tm_.n_vertices()) + " vertices left");
+    std::vector<char> alive(static_cast<size_t>(num_input), 0);
+    for (auto v : tm_.vertices()) alive[static_cast<size_t>(tm_.property(rep_, v))] = 1;
+    return alive;
+  }
+
+  // P: medial point per input vertex (rows of input vertices still alive are used).
   void set_poles(const Eigen::MatrixXd& P, const std::vector<char>& valid) {
     for (auto v : tm_.vertices()) {
-      const size_t i = static_cast<size_t>(tm_.property(rep_, v));
-      has_pole_[i] = valid[static_cast<size_t>(v.idx())];
-      pole_[i] = P.row(v.idx()).transpose();
+      const int i = tm_.property(rep_, v);
+      has_pole_[static_cast<size_t>(i)] = valid[static_cast<size_t>(i)];
+      pole_[static_cast<size_t>(i)] = P.row(i).transpose();
     }
   }
 
   void run(McfStats* stats) {
     double last_area = area0_;
     int it = 0;
-    {
-      const int nc = collapse_short_edges();
-      tm_.garbage_collection();
-      log_verbose("mcf: collapsed " + std::to_string(nc) + " short input edges, " +
-                  std::to_string(tm_.n_vertices()) + " vertices");
-    }
     for (; it < opt_.max_iterations; ++it) {
       CpuClock sw;
       contract_geometry();
@@ -681,7 +685,8 @@ CurveResult meso_to_curve(const std::vector<Vec3>& P, const std::vector<std::arr
 
 }  // namespace
 
-Eigen::MatrixXd shrinking_ball_medial_points(const Mesh& mesh, std::vector<char>* valid_out) {
+Eigen::MatrixXd shrinking_ball_medial_points(const Mesh& mesh, std::vector<char>* valid_out,
+                                             const std::vector<char>* query) {
   const int nv = mesh.num_vertices();
   if (!mesh.V.allFinite())
     throw AlgorithmError("shrinking_ball_medial_points: vertex positions are not finite");
@@ -698,6 +703,7 @@ Eigen::MatrixXd shrinking_ball_medial_points(const Mesh& mesh, std::vector<char>
     const Vec3 n_in = -normals[static_cast<size_t>(i)];
     out.row(i) = p.transpose();
     if (n_in.squaredNorm() == 0 || nv < 4) continue;
+    if (query && !(*query)[static_cast<size_t>(i)]) continue;
     // Upper bound: the ball cannot reach past the surface point hit by the inward normal ray,
     // which must leave the solid there (else the normal does not point inside).
     int hit_face = -1;
@@ -752,9 +758,10 @@ RawSkeleton compute_mcf_skeleton(const Mesh& mesh, const McfOptions& options, Mc
   CpuClock sw;
   Contraction contraction(mesh, options);
   McfStats local;
+  const std::vector<char> alive = contraction.precollapse(mesh.num_vertices());
   if (options.omega_M > 0) {
     std::vector<char> valid;
-    const Eigen::MatrixXd poles = shrinking_ball_medial_points(mesh, &valid);
+    const Eigen::MatrixXd poles = shrinking_ball_medial_points(mesh, &valid, &alive);
     contraction.set_poles(poles, valid);
     local.poles_used = static_cast<int>(std::count(valid.begin(), valid.end(), 1));
     log_verbose("mcf: medial points in " + std::to_string(sw.seconds()) + " s");

@@ -54,9 +54,11 @@ struct McfStats {
 
 /// Medial point per vertex by the shrinking-ball method (Ma, Bae, Choi 2012): the centre of the
 /// largest ball touching the surface at the vertex (along the inward vertex normal) that
-/// contains no other vertex. P #V by 3. `valid` (optional) receives whether each point was
-/// found and lies inside the surface.
-Eigen::MatrixXd shrinking_ball_medial_points(const Mesh& mesh, std::vector<char>* valid = nullptr);
+/// contains no other vertex. P #V by 3 (the vertex itself where none was found). `valid`
+/// (optional) receives whether each point was found (it then lies inside the surface).
+/// `query` (optional, #V): compute only the vertices marked non-zero.
+Eigen::MatrixXd shrinking_ball_medial_points(const Mesh& mesh, std::vector<char>* valid = nullptr,
+                                             const std::vector<char>* query = nullptr);
 
 /// The raw MCF skeleton of a closed, manifold, single-component mesh. Deterministic.
 /// Throws AlgorithmError on non-finite values or a failed factorization.

@@ -15,15 +15,52 @@ namespace {
 /// Intrinsic descriptors of one terminal node (all scale-free).
 struct TerminalInfo {
   int node = -1;
-  double ecc = 0;    ///< vertex-weighted mean tree distance to all nodes / D
-  double dcore = 0;  ///< tree distance to the body centre / D
-  double len = 0;    ///< terminal branch length / D
-  double share = 0;  ///< vertex share of the terminal branch (without its far end)
-  double logr = 0;   ///< log(mean branch radius / median radius)
+  double ecc = 0;        ///< vertex-weighted mean tree distance to all nodes / D
+  double dcore = 0;      ///< tree distance to the body centre / D
+  double len = 0;        ///< own terminal branch length / D
+  double share = 0;      ///< vertex share of the own terminal branch (without its far end)
+  double limb_len = 0;   ///< limb length / D (see limb_root)
+  double limb_share = 0; ///< vertex share of the limb (the part cut off at its root)
+  double logr = 0;       ///< log(mean limb radius / median radius)
   bool has_radius = false;
+  int limb_root = -1;
   double unmatched_cost = 0;
   bool significant = false;
 };
+
+/// Largest tree distance from `v` into the part of the tree behind its neighbour `w`.
+double subtree_extent(const SkeletonTree& tree, int v, int w) {
+  double best = 0;
+  std::vector<std::pair<int, int>> stack{{w, v}};
+  std::vector<double> dist{tree.edge_length(v, w)};
+  while (!stack.empty()) {
+    auto [u, prev] = stack.back();
+    double d = dist.back();
+    stack.pop_back();
+    dist.pop_back();
+    best = std::max(best, d);
+    for (int x : tree.neighbours(u))
+      if (x != prev) {
+        stack.push_back({x, u});
+        dist.push_back(d + tree.edge_length(u, x));
+      }
+  }
+  return best;
+}
+
+/// Vertex weight of the part of the tree containing `start` once `cut` is removed.
+double part_weight(const SkeletonTree& tree, int start, int cut) {
+  double w = 0;
+  std::vector<std::pair<int, int>> stack{{start, cut}};
+  while (!stack.empty()) {
+    auto [u, prev] = stack.back();
+    stack.pop_back();
+    w += tree.weights()[static_cast<size_t>(u)];
+    for (int x : tree.neighbours(u))
+      if (x != prev && x != cut) stack.push_back({x, u});
+  }
+  return w;
+}
 
 TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const SkelmatchOptions& o) {
   const Skeleton& s = tree.skeleton();
@@ -43,19 +80,43 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
     size_t lo = br->nodes.front() == node ? 0 : 1;
     size_t hi = br->nodes.front() == node ? br->nodes.size() - 1 : br->nodes.size();
     if (br->nodes.size() == 1) hi = 1;
-    double w = 0, r = 0;
-    int cnt = 0;
-    for (size_t k = lo; k < hi; ++k) {
-      int v = br->nodes[k];
-      w += tree.weights()[static_cast<size_t>(v)];
-      r += s.nodes[static_cast<size_t>(v)].radius;
-      ++cnt;
-    }
+    double w = 0;
+    for (size_t k = lo; k < hi; ++k) w += tree.weights()[static_cast<size_t>(br->nodes[k])];
     t.share = w / tree.total_weight();
-    if (cnt > 0 && tree.median_radius() > 0 && r > 0) {
-      t.logr = std::log((r / cnt) / tree.median_radius());
-      t.has_radius = std::isfinite(t.logr);
+  }
+  // The limb: walk towards the body centre through junctions whose side subtrees are all
+  // small spurs (toes, fingers, ears: shorter than spur_extent * D or spur_ratio * the
+  // distance walked); it ends at the first junction with a substantial side subtree.
+  const std::vector<int> P = tree.path(node, tree.centre());
+  int root = P.back();
+  double walked = 0;
+  for (size_t k = 1; k < P.size(); ++k) {
+    walked += tree.edge_length(P[k - 1], P[k]);
+    const int v = P[k];
+    if (k + 1 == P.size()) break;
+    if (tree.neighbours(v).size() <= 2) continue;
+    const double limit = std::max(o.spur_extent * D, o.spur_ratio * walked);
+    bool small = true;
+    for (int w : tree.neighbours(v))
+      if (w != P[k - 1] && w != P[k + 1] && subtree_extent(tree, v, w) >= limit) small = false;
+    if (!small) {
+      root = v;
+      break;
     }
+  }
+  t.limb_root = root;
+  t.limb_len = tree.distance(node, root) / D;
+  t.limb_share = root == node ? 0.0 : part_weight(tree, node, root) / tree.total_weight();
+  double r = 0;
+  int cnt = 0;
+  for (int v : P) {
+    if (v == root) break;
+    r += s.nodes[static_cast<size_t>(v)].radius;
+    ++cnt;
+  }
+  if (cnt > 0 && tree.median_radius() > 0 && r > 0) {
+    t.logr = std::log((r / cnt) / tree.median_radius());
+    t.has_radius = std::isfinite(t.logr);
   }
   t.unmatched_cost = o.unmatched_base + o.unmatched_length * std::min(t.len, 0.5) +
                      o.unmatched_share * std::min(t.share, 0.3);
@@ -67,14 +128,19 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
 double rho(double x) { return std::min(x * x, 9.0); }
 
 double unary_cost(const TerminalInfo& a, const TerminalInfo& b, const SkelmatchOptions& o) {
-  double sum = 0;
-  int n = 0;
-  sum += rho((a.ecc - b.ecc) / o.sigma_eccentricity), ++n;
-  sum += rho((a.dcore - b.dcore) / o.sigma_eccentricity), ++n;
-  sum += rho((a.len - b.len) / o.sigma_length), ++n;
-  double ss = o.sigma_share_base + o.sigma_share_relative * std::max(a.share, b.share);
-  sum += rho((a.share - b.share) / ss), ++n;
-  if (a.has_radius && b.has_radius) sum += rho((a.logr - b.logr) / o.sigma_radius), ++n;
+  // Limb descriptors count fully, the terminal's own branch half (it is unreliable where a
+  // limb ends in several toes).
+  double sum = 0, n = 0;
+  auto share_sigma = [&](double x, double y) {
+    return o.sigma_share_base + o.sigma_share_relative * std::max(x, y);
+  };
+  sum += rho((a.ecc - b.ecc) / o.sigma_eccentricity), n += 1;
+  sum += rho((a.dcore - b.dcore) / o.sigma_eccentricity), n += 1;
+  sum += rho((a.limb_len - b.limb_len) / o.sigma_length), n += 1;
+  sum += rho((a.limb_share - b.limb_share) / share_sigma(a.limb_share, b.limb_share)), n += 1;
+  sum += 0.5 * rho((a.len - b.len) / o.sigma_length), n += 0.5;
+  sum += 0.5 * rho((a.share - b.share) / share_sigma(a.share, b.share)), n += 0.5;
+  if (a.has_radius && b.has_radius) sum += rho((a.logr - b.logr) / o.sigma_radius), n += 1;
   return sum / n;
 }
 
@@ -349,6 +415,9 @@ class Search {
                      {"centre_distance", t.dcore},
                      {"branch_length", t.len},
                      {"vertex_share", t.share},
+                     {"limb_root", t.limb_root},
+                     {"limb_length", t.limb_len},
+                     {"limb_share", t.limb_share},
                      {"log_radius", t.has_radius ? json(t.logr) : json(nullptr)},
                      {"unmatched_cost", t.unmatched_cost}});
       std::stable_sort(a.begin(), a.end(), [](const json& x, const json& y) {

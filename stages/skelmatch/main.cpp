@@ -82,9 +82,12 @@ int main(int argc, char** argv) {
                 "Tolerance of feature-to-feature skeleton geodesics (units of D)");
   app.add_param("--sigma-eccentricity", opt.sigma_eccentricity,
                 "Tolerance of a terminal's mean geodesic distance (units of D)");
-  app.add_param("--sigma-length", opt.sigma_length, "Tolerance of terminal branch lengths (D)");
+  app.add_param("--sigma-length", opt.sigma_length, "Tolerance of limb and branch lengths (D)");
+  app.add_param("--spur-extent", opt.spur_extent,
+                "Limbs pass junctions whose side subtrees are shorter than this * D ...");
+  app.add_param("--spur-ratio", opt.spur_ratio, "... or this * the distance walked (toes, fingers)");
   app.add_param("--sigma-radius", opt.sigma_radius,
-                "Tolerance of log(branch radius / median radius)");
+                "Tolerance of log(limb radius / median radius)");
   app.add_param("--sigma-share-base", opt.sigma_share_base,
                 "Tolerance of branch vertex shares: constant part");
   app.add_param("--sigma-share-relative", opt.sigma_share_relative,
@@ -116,6 +119,8 @@ int main(int argc, char** argv) {
         opt.sigma_radius <= 0 || opt.sigma_share_base <= 0 || opt.sigma_share_relative < 0 ||
         opt.orientation_conditioning <= 0 || opt.vote_temperature <= 0)
       throw UsageError("the sigma, conditioning and temperature parameters must be positive");
+    if (opt.spur_extent < 0 || opt.spur_ratio < 0)
+      throw UsageError("--spur-extent and --spur-ratio must not be negative");
     if (opt.orientation_weight < 0 || opt.unmatched_base < 0 || opt.unmatched_length < 0 ||
         opt.unmatched_share < 0 || opt.elector_window < 0)
       throw UsageError("weights, unmatched costs and the elector window must not be negative");

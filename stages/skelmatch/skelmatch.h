@@ -23,11 +23,16 @@ struct SkelmatchOptions {
   double sigma_geodesic = 0.08;
   /// Tolerance of the vertex-weighted mean geodesic distance of a terminal (units of D).
   double sigma_eccentricity = 0.06;
-  /// Tolerance of the terminal branch length (units of D).
+  /// Tolerance of limb and terminal branch lengths (units of D).
   double sigma_length = 0.10;
-  /// Tolerance of log(mean branch radius / median radius).
+  /// A terminal's limb runs from it towards the body centre through junctions whose side
+  /// subtrees are all shorter than max(spur_extent * D, spur_ratio * distance walked) (toes,
+  /// fingers, ears), and ends at the first junction with a longer side subtree.
+  double spur_extent = 0.1;
+  double spur_ratio = 0.5;
+  /// Tolerance of log(mean limb radius / median radius).
   double sigma_radius = 0.6;
-  /// Tolerance of the vertex share of a terminal branch: sigma = base + relative * share.
+  /// Tolerance of the vertex share of a limb or terminal branch: base + relative * share.
   double sigma_share_base = 0.02;
   double sigma_share_relative = 0.35;
   /// Weight of the extrinsic left/right (triple product sign) term; 0 disables it.
@@ -56,7 +61,7 @@ struct SkelmatchOptions {
   int length_smoothing = 10;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SkelmatchOptions, sigma_geodesic, sigma_eccentricity,
-                                   sigma_length, sigma_radius, sigma_share_base,
+                                   sigma_length, spur_extent, spur_ratio, sigma_radius, sigma_share_base,
                                    sigma_share_relative, orientation_weight,
                                    orientation_conditioning, unmatched_base, unmatched_length,
                                    unmatched_share, candidates_per_terminal, max_terminals,
