@@ -10,6 +10,7 @@ namespace {
 
 json stats_to_json(const PartMapStats& s) {
   return {{"iterations", s.iterations},
+          {"best_iteration", s.best_iteration},
           {"converged", s.converged},
           {"stop_reason", s.stop_reason},
           {"mapping_error_initial", s.mapping_error_initial},
@@ -34,6 +35,7 @@ json stats_to_json(const PartMapStats& s) {
 PartMapStats stats_from_json(const json& j) {
   PartMapStats s;
   s.iterations = j.value("iterations", 0);
+  s.best_iteration = j.value("best_iteration", 0);
   s.converged = j.value("converged", false);
   s.stop_reason = j.value("stop_reason", "");
   s.mapping_error_initial = j.value("mapping_error_initial", 0.0);

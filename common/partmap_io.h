@@ -38,6 +38,7 @@ namespace xparam {
 /// point of where it lands (eq. 3.9 with j = i); means over the real source vertices.
 struct PartMapStats {
   int iterations = 0;               ///< reweighting iterations done
+  int best_iteration = 0;           ///< the iteration whose state is output (lowest energy)
   bool converged = false;           ///< stopped by the tolerances (not by the cap)
   std::string stop_reason;
   double mapping_error_initial = 0;  ///< mean mapping error before relaxation

@@ -319,6 +319,16 @@ inline bool owns_edge(const Vector3d& p, const Vector3d& q) {
   return dy < 0 || (dy == 0 && dx > 0);
 }
 
+/// The sample columns (or rows) [i0, i1] of the interval [lo, hi] clipped to [0, n-1]; false
+/// when empty. Safe for huge or non-finite bounds.
+inline bool pixel_range(double lo, double hi, int n, int& i0, int& i1) {
+  if (!(lo <= hi) || hi < 0 || lo > n) return false;
+  i0 = static_cast<int>(std::floor(std::max(lo, 0.0)));
+  i1 = static_cast<int>(std::ceil(std::min(hi, static_cast<double>(n - 1))));
+  i1 = std::min(i1, n - 1);
+  return i0 <= i1;
+}
+
 /// Calls fn(sample index, l0, l1, l2, depth) for every sample centre covered by the projected
 /// triangle (a, b, c); l are barycentric weights of a, b, c.
 template <typename Fn>
@@ -331,11 +341,10 @@ void raster_triangle(const Vector3d& a, const Vector3d& b, const Vector3d& c, in
   const Vector3d& B = flip ? c : b;
   const Vector3d& C = flip ? b : c;
   const double inv = 1.0 / std::abs(area);
-  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x(), b.x(), c.x()}))));
-  const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max({a.x(), b.x(), c.x()}))));
-  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y(), b.y(), c.y()}))));
-  const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max({a.y(), b.y(), c.y()}))));
-  if (x0 > x1 || y0 > y1) return;
+  int x0, x1, y0, y1;
+  if (!pixel_range(std::min({a.x(), b.x(), c.x()}), std::max({a.x(), b.x(), c.x()}), w, x0, x1) ||
+      !pixel_range(std::min({a.y(), b.y(), c.y()}), std::max({a.y(), b.y(), c.y()}), h, y0, y1))
+    return;
   const bool own0 = owns_edge(B, C), own1 = owns_edge(C, a), own2 = owns_edge(a, B);
   for (int y = y0; y <= y1; ++y) {
     const double py = y + 0.5;
@@ -358,10 +367,10 @@ void raster_triangle(const Vector3d& a, const Vector3d& b, const Vector3d& c, in
 template <typename Fn>
 void raster_capsule(const Vector3d& a, const Vector3d& b, double r, int w, int h, Fn&& fn) {
   if (!a.allFinite() || !b.allFinite()) return;
-  const int x0 = std::max(0, static_cast<int>(std::floor(std::min(a.x(), b.x()) - r)));
-  const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max(a.x(), b.x()) + r)));
-  const int y0 = std::max(0, static_cast<int>(std::floor(std::min(a.y(), b.y()) - r)));
-  const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max(a.y(), b.y()) + r)));
+  int x0, x1, y0, y1;
+  if (!pixel_range(std::min(a.x(), b.x()) - r, std::max(a.x(), b.x()) + r, w, x0, x1) ||
+      !pixel_range(std::min(a.y(), b.y()) - r, std::max(a.y(), b.y()) + r, h, y0, y1))
+    return;
   const double dx = b.x() - a.x(), dy = b.y() - a.y(), len2 = dx * dx + dy * dy;
   const double r2 = r * r;
   for (int y = y0; y <= y1; ++y)
@@ -521,7 +530,7 @@ class PanelRenderer {
         const double z = p.screen[static_cast<size_t>(m.F(f, 0))].z() +
                          p.screen[static_cast<size_t>(m.F(f, 1))].z() +
                          p.screen[static_cast<size_t>(m.F(f, 2))].z();
-        items.push_back({z, k, f});
+        if (std::isfinite(z)) items.push_back({z, k, f});
       }
     }
     // Back to front; ties in index order.
@@ -590,7 +599,8 @@ class PanelRenderer {
     std::vector<Vector3d> s(static_cast<size_t>(pts.P.rows()));
     for (int i = 0; i < pts.P.rows(); ++i) {
       s[static_cast<size_t>(i)] = cam_.project(pts.P.row(i).transpose());
-      order.emplace_back(s[static_cast<size_t>(i)].z(), i);
+      if (s[static_cast<size_t>(i)].allFinite())
+        order.emplace_back(s[static_cast<size_t>(i)].z(), i);
     }
     std::sort(order.begin(), order.end());  // far to near, ties by index
     for (const auto& [depth, i] : order) {
@@ -627,9 +637,10 @@ struct Rect {
   }
 };
 
-// Labels in index order, each at the first of four corners around its anchor (upper right,
-// lower right, upper left, lower left) that overlaps no earlier label and stays inside the
-// image, else where it overlaps least.
+// Labels in index order, each at the first candidate position that overlaps no earlier label
+// and stays inside the image, else where it overlaps least. Candidates: the four corners around
+// the anchor (upper right first), then the same pushed 2x and 3.5x as far out, then directly
+// right / left / above / below.
 void draw_labels(Image& img, const RenderScene& scene, const Camera& cam, int ss) {
   std::vector<Rect> placed;
   const Rect inside{0, 0, img.width, img.height};
@@ -639,16 +650,23 @@ void draw_labels(Image& img, const RenderScene& scene, const Camera& cam, int ss
     const int scale = std::max(1, l.scale);
     const int w = text_width(l.text, scale), h = 7 * scale;
     const double ax = p.x() / ss, ay = p.y() / ss;
-    const double ox = l.offset.x(), oy = l.offset.y();
-    const std::array<std::pair<double, double>, 4> corners = {{{ax + ox, ay - oy - h},
-                                                               {ax + ox, ay + oy},
-                                                               {ax - ox - w, ay - oy - h},
-                                                               {ax - ox - w, ay + oy}}};
+    std::vector<std::pair<double, double>> corners;  // top-left corners
+    for (double k : {1.0, 2.0, 3.5}) {
+      const double ox = k * l.offset.x(), oy = k * l.offset.y();
+      corners.insert(corners.end(), {{ax + ox, ay - oy - h},
+                                     {ax + ox, ay + oy},
+                                     {ax - ox - w, ay - oy - h},
+                                     {ax - ox - w, ay + oy}});
+    }
+    corners.insert(corners.end(), {{ax + 2 * l.offset.x(), ay - 0.5 * h},
+                                   {ax - 2 * l.offset.x() - w, ay - 0.5 * h},
+                                   {ax - 0.5 * w, ay - 2 * l.offset.y() - h},
+                                   {ax - 0.5 * w, ay + 2 * l.offset.y()}});
     long best_cost = -1;
     Rect best{0, 0, 0, 0};
     for (const auto& [cx, cy] : corners) {
       const int x = static_cast<int>(std::lround(cx)), y = static_cast<int>(std::lround(cy));
-      const Rect r{x - 1, y - 1, x + w + 1, y + h + 1};
+      const Rect r{x - 3, y - 2, x + w + 3, y + h + 2};  // halo and a gap
       long cost = static_cast<long>(r.x1 - r.x0) * (r.y1 - r.y0) - r.overlap(inside);
       for (const Rect& q : placed) cost += r.overlap(q);
       if (best_cost < 0 || cost < best_cost) {
@@ -658,7 +676,7 @@ void draw_labels(Image& img, const RenderScene& scene, const Camera& cam, int ss
       if (cost == 0) break;
     }
     placed.push_back(best);
-    draw_text(img, best.x0 + 1, best.y0 + 1, l.text, l.color, scale, l.halo_color);
+    draw_text(img, best.x0 + 3, best.y0 + 2, l.text, l.color, scale, l.halo_color);
   }
 }
 
@@ -704,6 +722,18 @@ Image::Image(int w, int h, const Eigen::Vector3d& color, double alpha) : width(w
 Eigen::Vector3d Image::rgb(int x, int y) const {
   const std::uint8_t* p = at(x, y);
   return Eigen::Vector3d(p[0], p[1], p[2]) / 255.0;
+}
+
+RenderMesh flat_mesh(const Eigen::MatrixXd& UV, const Eigen::MatrixXi& F) {
+  if (UV.rows() > 0 && UV.cols() < 2) throw std::invalid_argument("flat_mesh: UV must be #V by 2");
+  RenderMesh m;
+  m.V = Eigen::MatrixXd::Zero(UV.rows(), 3);
+  if (UV.rows() > 0) m.V.leftCols(2) = UV.leftCols(2);
+  m.F = F;
+  m.color = Vector3d(0.92, 0.92, 0.92);
+  m.shading = Shading::kUnlit;
+  m.wireframe = true;
+  return m;
 }
 
 const std::vector<std::string>& view_names() {

@@ -73,6 +73,11 @@ struct RenderMesh {
   double wire_width = 1.0;  ///< output pixels
 };
 
+/// A 2D embedding (e.g. a disk parameterisation) as a flat mesh at z = 0, to be seen from the
+/// "front" view: UV #V by 2 (or #V by 3, z ignored), F #F by 3. Unlit, light grey, with the
+/// triangle edges drawn (wireframe).
+RenderMesh flat_mesh(const Eigen::MatrixXd& UV, const Eigen::MatrixXi& F);
+
 /// Line segments between points, round-capped, `width` output pixels wide.
 struct RenderLines {
   Eigen::MatrixXd P;       ///< #P by 3 points

@@ -14,7 +14,7 @@ pairs=("$@")
 [ -d "$data" ] || { echo "accuracy: error: $data not found" >&2; exit 3; }
 base="$root/out/accuracy"
 mkdir -p "$base"
-make -s -f "$root/Makefile.pipeline" build >/dev/null
+[ "${XPARAM_NO_BUILD:-0}" = 1 ] || make -s -f "$root/Makefile.pipeline" build >/dev/null
 
 seq_vts() { seq 1 "$1"; }
 nverts() { awk '/^[ \t]*#/ {next} NF==0 {next} { if (!h) { h=1; if (NF>1) { print $2; exit } ; next } print $1; exit }' "$1"; }

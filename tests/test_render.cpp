@@ -263,6 +263,17 @@ TEST(Rasterizer, WireframeAndCheckerboard) {
       << "the diagonal edge should be drawn: " << str(img.rgb(32, 32));
   EXPECT_TRUE(near_color(img.rgb(48, 20), kWhite)) << "off the edges: " << str(img.rgb(48, 20));
 
+  // flat_mesh: the same square from 2D coordinates.
+  RenderScene flat;
+  flat.meshes = {flat_mesh(m.V.leftCols(2), m.F)};
+  flat.meshes[0].wire_color = Eigen::Vector3d(1, 0, 0);
+  flat.meshes[0].wire_width = 2;
+  img = render_views(flat, square_options());
+  EXPECT_TRUE(near_color(img.rgb(32, 32), Eigen::Vector3d(1, 0, 0), 0.1))
+      << "flat_mesh: the diagonal edge should be drawn: " << str(img.rgb(32, 32));
+  EXPECT_TRUE(near_color(img.rgb(48, 20), Eigen::Vector3d::Constant(0.92)))
+      << "flat_mesh: unlit fill " << str(img.rgb(48, 20));
+
   scene.meshes[0].wireframe = false;
   scene.meshes[0].uv = scene.meshes[0].V.leftCols(2);
   scene.meshes[0].checker_cells = 1;  // cells of size 1: the four quadrants alternate
@@ -446,12 +457,13 @@ TEST(MeshIoColors, PlyAndCoffVertexColoursAreRead) {
   ASSERT_EQ(raw.colors.size(), 3u) << "decimal COFF colours";
   EXPECT_TRUE(raw.colors[0].isApprox(Eigen::Vector3d(1, 0.5, 0))) << "decimals are in [0,1]";
   EXPECT_TRUE(raw.colors[1].isApprox(Eigen::Vector3d(0, 0.25, 1))) << "a decimal file: 0 and 1";
-  const std::string fply = write_text(dir, "f.ply",
-                                      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                      "property float y\nproperty float z\nproperty float red\n"
-                                      "property float green\nproperty float blue\nelement face 1\n"
-                                      "property list uchar int vertex_indices\nend_header\n"
-                                      "0 0 0 1 0.5 0\n1 0 0 0 0.25 1\n0 1 0 0.5 0.5 0.5\n3 0 1 2\n");
+  const std::string fply =
+      write_text(dir, "f.ply",
+                 "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                 "property float y\nproperty float z\nproperty float red\n"
+                 "property float green\nproperty float blue\nelement face 1\n"
+                 "property list uchar int vertex_indices\nend_header\n"
+                 "0 0 0 1 0.5 0\n1 0 0 0 0.25 1\n0 1 0 0.5 0.5 0.5\n3 0 1 2\n");
   const RawMesh rawf = read_mesh_raw(fply);
   ASSERT_EQ(rawf.colors.size(), 3u) << "float PLY colours";
   EXPECT_TRUE(near_color(rawf.colors[1], Eigen::Vector3d(0, 0.25, 1), 1.0 / 255))

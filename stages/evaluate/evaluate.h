@@ -63,8 +63,9 @@ struct EvaluateResult {
 
 /// Evaluates `map` (images of the vertices of `source` on `target`; both repaired meshes).
 /// `ground_truth` and `face_part` (part id per source face, -1 = none) are optional (null).
-/// Throws InvalidInputError-free: inputs are assumed validated (map sizes, ids in range);
-/// AlgorithmError if the geodesic solver cannot be set up.
+/// Inputs are validated by the readers (map_io, ground_truth.h); here a vertex whose face is -1
+/// or out of range counts as unmapped. Throws AlgorithmError if the map size differs from the
+/// source vertex count or the geodesic solver cannot be set up (e.g. several components).
 EvaluateResult run_evaluate(const EvaluateOptions& options, const Mesh& source, const Mesh& target,
                             const SurfaceMap& map, const GroundTruth* ground_truth,
                             const std::vector<int>* face_part);

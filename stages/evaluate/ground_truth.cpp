@@ -56,16 +56,15 @@ double parse_double(const std::string& t, const std::string& path, int line) {
   return v;
 }
 
-// The lowest-index face containing each vertex and the vertex's corner in it.
-SurfacePoint vertex_surface_point(const Mesh& mesh, int v,
-                                  const std::vector<std::pair<int, int>>& face_of) {
-  (void)mesh;
+// Vertex v as a surface point of its lowest-index face (see first_faces).
+SurfacePoint vertex_surface_point(int v, const std::vector<std::pair<int, int>>& face_of) {
   SurfacePoint p;
   p.face = face_of[static_cast<size_t>(v)].first;
   p.bary = Eigen::Vector3d::Unit(face_of[static_cast<size_t>(v)].second);
   return p;
 }
 
+// Per vertex: its lowest-index face and its corner there ({-1, -1} if in no face).
 std::vector<std::pair<int, int>> first_faces(const Mesh& mesh) {
   std::vector<std::pair<int, int>> face_of(static_cast<size_t>(mesh.num_vertices()), {-1, -1});
   for (int f = mesh.num_faces() - 1; f >= 0; --f)
@@ -160,7 +159,7 @@ GroundTruth read_vertex_map(const std::vector<Line>& lines, const std::string& p
                                         target.path + " has " +
                                         std::to_string(target.original_vertices()) + " vertices)");
     gt.source_vertex.push_back(i);
-    gt.target.push_back(vertex_surface_point(target.mesh, static_cast<int>(v), face_of));
+    gt.target.push_back(vertex_surface_point(static_cast<int>(v), face_of));
   }
   return gt;
 }
@@ -230,7 +229,7 @@ GroundTruth read_ground_truth(const std::string& spec, const LoadedMesh& source,
     const auto face_of = first_faces(target.mesh);
     for (size_t k = 0; k < s.size(); ++k) {
       gt.source_vertex.push_back(static_cast<int>(s[k]));
-      gt.target.push_back(vertex_surface_point(target.mesh, static_cast<int>(t[k]), face_of));
+      gt.target.push_back(vertex_surface_point(static_cast<int>(t[k]), face_of));
     }
     return gt;
   }

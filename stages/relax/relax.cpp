@@ -231,7 +231,6 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     tgt.own_points = &in.target_skeleton_points;
     tgt.locator = std::make_unique<TriangleLocator>(tgt.uv, T.mesh.F);
   }
-  if (!both) src.own_points = &in.target_skeleton_points;  // unused: no side locates in src
   evaluate(src, tgt);
   if (both) evaluate(tgt, src);
   src.M0 = src.ev.M;
@@ -262,6 +261,13 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
   }
   Progress progress("relax " + label);
   const bool verbose = log_level() >= LogLevel::kVerbose;
+  // The lowest-energy state so far (the result).
+  struct Best {
+    Eigen::MatrixXd us, ut;
+    Evaluation es, et;
+    double E;
+    int it = 0;
+  } best{src.uv, tgt.uv, src.ev, tgt.ev, E, 0};
   for (int it = 1; it <= o.max_iterations; ++it) {
     reweight(src, o, label + " source", it);
     if (both) reweight(tgt, o, label + " target", it);
@@ -307,13 +313,37 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
                         fmt(src.ev.stretch.l2) + "), max displacement " + fmt(disp, 3) +
                         (verbose ? ", flips " + std::to_string(nflip) : std::string()),
                     verbose);
+    if (E < best.E) {
+      best.us = src.uv;
+      best.es = src.ev;
+      if (both) {
+        best.ut = tgt.uv;
+        best.et = tgt.ev;
+      }
+      best.E = E;
+      best.it = it;
+    }
     if (disp < o.displacement_tolerance && rel < o.energy_tolerance) {
       st.converged = true;
       st.stop_reason = "converged (max displacement " + fmt(disp, 3) + ", energy change " +
                        fmt(rel, 3) + ")";
       break;
     }
+    if (it - best.it >= o.patience) {
+      st.stop_reason = "energy above its minimum (iteration " + std::to_string(best.it) +
+                       ") for " + std::to_string(o.patience) + " iterations";
+      break;
+    }
   }
+  // Result: the lowest-energy state.
+  src.uv = std::move(best.us);
+  src.ev = std::move(best.es);
+  if (both) {
+    tgt.uv = std::move(best.ut);
+    tgt.ev = std::move(best.et);
+  }
+  E = best.E;
+  st.best_iteration = best.it;
   st.mapping_error_final = src.ev.mapping_error;
   st.stretch_final = src.ev.stretch.l2;
   if (both) {

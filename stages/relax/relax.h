@@ -36,8 +36,14 @@
 // of vertex i and M_0 the inlier mean of the initial stretch; the two disks' energies are added.
 // Stop when both the largest vertex displacement of an iteration is below
 // `displacement_tolerance` (the disk has radius 1) and the relative energy change is below
-// `energy_tolerance`, or after `max_iterations`. An iteration that folds a disk (impossible in
-// exact arithmetic: positive weights, convex boundary) is undone and ends the relaxation.
+// `energy_tolerance` (converged), when the energy has not improved on its best value for
+// `patience` iterations, or after `max_iterations`; the result is the state with the lowest
+// energy. Why the last two: the reweighting does not settle; the stretch term keeps acting like
+// continued YBS iterations, and on a capsule half against a differently meshed copy the
+// mapping error and the true image error both reached their minimum after 5-20 iterations
+// (step 0.25) and then grew again (the energy minimum falls in that range). An iteration that
+// folds a disk (impossible in exact arithmetic: positive weights, convex boundary) is undone
+// and ends the relaxation.
 #pragma once
 
 #include <string>
@@ -71,6 +77,9 @@ struct RelaxOptions {
   double displacement_tolerance = 1e-4;
   /// ... and the relative change of the energy is below this.
   double energy_tolerance = 1e-4;
+  /// Stop when the energy has not gone below its best value for this many iterations; the
+  /// state with the lowest energy is the result.
+  int patience = 5;
   /// Every updated weight is kept at least this fraction of the largest weight of its row, so
   /// that repeated reweighting cannot underflow a weight to zero.
   double weight_floor = 1e-12;
@@ -81,7 +90,7 @@ struct RelaxOptions {
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxOptions, mapping_weight, stretch_weight, step,
                                    relax_target, max_iterations,
-                                   displacement_tolerance, energy_tolerance, weight_floor, solver,
+                                   displacement_tolerance, energy_tolerance, patience, weight_floor, solver,
                                    threads)
 
 /// One part pair, ready to relax.

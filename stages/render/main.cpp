@@ -51,7 +51,7 @@ int main(int argc, char** argv) {
           if (a == -1.0 || (a >= 0.0 && a <= 1.0)) return "";
         } catch (const std::exception&) {
         }
-        return "--alpha must be in [0,1] (or -1 for the default)";
+        return "must be in [0,1] (or -1 for the default)";
       });
   stage.add_flag_param("--labels", o.labels, "Number the skeleton's terminals and junctions");
   stage.add_flag_param("--titles,!--no-titles", o.titles,

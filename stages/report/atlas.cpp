@@ -18,8 +18,8 @@ using Eigen::Vector3d;
 
 const Vector3d kBackground(0.6, 0.6, 0.6);
 const Vector3d kFanColor(0.5, 0.5, 0.5);
-constexpr int kPaddingPx = 6;    // empty texels between a disk and its cell border
-constexpr int kDilationPx = 4;   // texels of colour grown outward from each disk
+constexpr int kPaddingPx = 6;   // empty texels between a disk and its cell border
+constexpr int kDilationPx = 4;  // texels of colour grown outward from each disk
 constexpr double kBaryEps = 1e-9;
 
 void set_px(Image& img, int x, int y, const Vector3d& c) {
@@ -123,7 +123,8 @@ DiskAtlas build_disk_atlas(const PartMapSet& maps, const Mesh& target, const Sol
       if (it != face_of.end()) ch.local_of_face[static_cast<size_t>(it->second)] = t;
     }
     const int col = c % atlas.columns, row = c / atlas.columns;
-    ch.centre_px = Vector2d(col * atlas.cell + 0.5 * atlas.cell, row * atlas.cell + 0.5 * atlas.cell);
+    ch.centre_px =
+        Vector2d(col * atlas.cell + 0.5 * atlas.cell, row * atlas.cell + 0.5 * atlas.cell);
     ch.radius_px = 0.5 * atlas.cell - kPaddingPx;
 
     // Bake: every texel of a real triangle gets the checker colour of its surface point.
@@ -140,14 +141,13 @@ DiskAtlas build_disk_atlas(const PartMapSet& maps, const Mesh& target, const Sol
         real = real && g >= 0;
         pos[k] = g >= 0 ? Vector3d(target.V.row(g).transpose()) : Vector3d::Zero();
       }
-      raster_uv_triangle(px[0], px[1], px[2], atlas.width, atlas.height,
-                         [&](int x, int y, const Vector3d& b) {
-                           const Vector3d colour =
-                               real ? checker.color(b[0] * pos[0] + b[1] * pos[1] + b[2] * pos[2])
-                                    : kFanColor;
-                           set_px(atlas.texture, x, y, colour);
-                           filled[static_cast<size_t>(y) * atlas.width + x] = 1;
-                         });
+      raster_uv_triangle(
+          px[0], px[1], px[2], atlas.width, atlas.height, [&](int x, int y, const Vector3d& b) {
+            const Vector3d colour =
+                real ? checker.color(b[0] * pos[0] + b[1] * pos[1] + b[2] * pos[2]) : kFanColor;
+            set_px(atlas.texture, x, y, colour);
+            filled[static_cast<size_t>(y) * atlas.width + x] = 1;
+          });
     }
     atlas.charts.push_back(std::move(ch));
   }
@@ -204,9 +204,8 @@ CornerUVs target_corner_uvs(const DiskAtlas& atlas, const Mesh& target,
   const int nc = static_cast<int>(atlas.charts.size());
   for (int f = 0; f < nf; ++f) {
     int chosen = -1;
-    const int pref = f < static_cast<int>(preferred_chart.size())
-                         ? preferred_chart[static_cast<size_t>(f)]
-                         : -1;
+    const int pref =
+        f < static_cast<int>(preferred_chart.size()) ? preferred_chart[static_cast<size_t>(f)] : -1;
     if (pref >= 0 && pref < nc &&
         atlas.charts[static_cast<size_t>(pref)].local_of_face[static_cast<size_t>(f)] >= 0)
       chosen = pref;
@@ -252,9 +251,8 @@ CornerUVs source_corner_uvs(const DiskAtlas& atlas, const Mesh& source, const Me
       return true;
     };
     int chosen = -1;
-    const int pref = f < static_cast<int>(preferred_chart.size())
-                         ? preferred_chart[static_cast<size_t>(f)]
-                         : -1;
+    const int pref =
+        f < static_cast<int>(preferred_chart.size()) ? preferred_chart[static_cast<size_t>(f)] : -1;
     if (pref >= 0 && pref < nc && fits(pref)) chosen = pref;
     for (int c = 0; c < nc && chosen < 0; ++c)
       if (c != pref && fits(c)) chosen = c;

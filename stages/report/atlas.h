@@ -27,7 +27,7 @@ namespace xparam {
 
 /// One target part's disk as a chart of the atlas.
 struct DiskChart {
-  int part = -1;                    ///< part id
+  int part = -1;                     ///< part id
   std::vector<int> local_of_vertex;  ///< #target V: local vertex of a global vertex, or -1
   std::vector<int> local_of_face;    ///< #target F: local face of a global face, or -1
   std::vector<int> global_vertex;    ///< #local: global target vertex, -1 temporary

@@ -194,9 +194,8 @@ ShadedSoup checker_soup(const Mesh& mesh, const Eigen::MatrixXd& image, const So
 }
 
 ShadedSoup face_color_soup(const Mesh& mesh, const Eigen::MatrixXd& face_colors) {
-  return subdivided_soup(mesh, 1, [&](int f, const Vector3d&) -> Vector3d {
-    return face_colors.row(f).transpose();
-  });
+  return subdivided_soup(
+      mesh, 1, [&](int f, const Vector3d&) -> Vector3d { return face_colors.row(f).transpose(); });
 }
 
 RenderMesh shade_soup(const ShadedSoup& soup, const View& view, const RenderOptions& o) {

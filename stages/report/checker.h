@@ -58,8 +58,8 @@ struct ShadedSoup {
 /// A face whose image crosses more than `max_planes` planes along one axis is not cut along
 /// that axis (a wildly stretched image; its colour then comes from the piece centroids).
 /// Throws AlgorithmError when image has the wrong size.
-ShadedSoup checker_soup(const Mesh& mesh, const Eigen::MatrixXd& image,
-                        const SolidChecker& checker, int max_planes = 64);
+ShadedSoup checker_soup(const Mesh& mesh, const Eigen::MatrixXd& image, const SolidChecker& checker,
+                        int max_planes = 64);
 
 /// Faces subdivided `n` x `n` (n >= 1) into a soup with interpolated normals; `albedo_at(face,
 /// bary)` gives the colour of each sub-triangle (evaluated at its centroid).

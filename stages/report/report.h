@@ -38,15 +38,14 @@ struct ReportOptions {
   std::string views = "front,side,top";
   int panel_width = 560;  ///< pixels of one mesh panel
   int panel_height = 400;
-  int disk_panel = 280;  ///< pixels of one (square) disk panel
-  int supersample = 2;   ///< antialiasing samples per pixel along x and y
+  int disk_panel = 280;     ///< pixels of one (square) disk panel
+  int supersample = 2;      ///< antialiasing samples per pixel along x and y
   int texture_size = 2048;  ///< width of the baked part-disk atlas texture
   /// Each source face is split n x n to preview the pulled-back texture.
   int preview_subdivision = 4;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReportOptions, repeat, checker, views, panel_width,
-                                   panel_height, disk_panel, supersample, texture_size,
-                                   preview_subdivision)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReportOptions, repeat, checker, views, panel_width, panel_height,
+                                   disk_panel, supersample, texture_size, preview_subdivision)
 
 /// The files of one run. Required: out_dir, source_mesh, target_mesh, map. The three skeleton
 /// files go together, as do embedding + partmap; everything else is optional.

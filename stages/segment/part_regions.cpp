@@ -284,37 +284,14 @@ void clean_face_labels(const Mesh& mesh, const FaceGraph& g, std::vector<int>& f
 }
 
 bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vector<int>& fl,
-                                int a, int b, const Eigen::Vector3d& axis, double band,
+                                int a, int b, double band, const std::vector<char>* locked,
                                 double* loop_length, std::string* why) {
   const int nf = mesh.num_faces(), nv = mesh.num_vertices();
-  std::vector<char> dbg_band;
   auto fail = [&](const char* reason) {
-    if (why) {
-      *why = reason;
-      if (getenv("SEG_DEBUG") && !dbg_band.empty()) {
-        const FaceSetTopology t = face_set_topology(mesh, g, dbg_band);
-        std::vector<char> sa(static_cast<size_t>(nf));
-        for (int f = 0; f < nf; ++f) sa[static_cast<size_t>(f)] = fl[static_cast<size_t>(f)] == a;
-        const FaceSetTopology ta = face_set_topology(mesh, g, sa);
-        for (const auto& loop : boundary_loops(mesh, g, dbg_band)) {
-          std::map<std::string, int> cnt;
-          for (size_t i = 0; i < loop.size(); ++i) {
-            const int o = face_with_half_edge(mesh, g, loop[(i + 1) % loop.size()], loop[i]);
-            const int l = o >= 0 ? fl[static_cast<size_t>(o)] : -9;
-            cnt[l == a ? "a" : l == b ? "b" : "other"]++;
-          }
-          *why += " {loop " + std::to_string(loop.size());
-          for (auto& [k, v] : cnt) *why += " " + k + ":" + std::to_string(v);
-          *why += "}";
-        }
-        *why += " [band faces " + std::to_string(t.faces) + " comps " + std::to_string(t.components) +
-                " loops " + std::to_string(t.boundaries) + " euler " + std::to_string(t.euler) +
-                "; part a loops " + std::to_string(ta.boundaries) + " comps " + std::to_string(ta.components) + "]";
-      }
-    }
+    if (why) *why = reason;
     return false;
   };
-  // Seam vertices and their centroid.
+  // Seam vertices.
   std::vector<int> seam;
   for (int v = 0; v < nv; ++v) {
     bool ha = false, hb = false;
@@ -324,28 +301,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     }
     if (ha && hb) seam.push_back(v);
   }
-  if (seam.size() < 3 || axis.norm() <= 0) return fail("seam too short");
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (int v : seam) centre += pos(mesh, v);
-  centre /= static_cast<double>(seam.size());
-  // The winding axis: the normal of the seam's best-fit plane (the seam is a loop around the
-  // limb), oriented like `axis`; `axis` itself if the seam is degenerate.
-  Eigen::Vector3d n = axis.normalized();
-  {
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (int v : seam) {
-      const Eigen::Vector3d d = pos(mesh, v) - centre;
-      cov += d * d.transpose();
-    }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
-    const Eigen::Vector3d ev = es.eigenvalues();
-    if (ev(0) < 0.5 * ev(1)) {
-      Eigen::Vector3d pn = es.eigenvectors().col(0);
-      if (pn.dot(n) < 0) pn = -pn;
-      n = pn.normalized();
-    }
-  }
-  Eigen::Vector3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+  if (seam.size() < 3) return fail("seam too short");
   // Band: a- and b-faces whose vertices are within `band` of the seam.
   std::vector<double> dist(static_cast<size_t>(nv), kInf);
   std::vector<int> touched;
@@ -360,6 +316,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
   for (int v : touched)
     for (int f : g.vertex_faces[static_cast<size_t>(v)]) {
       if (ab[static_cast<size_t>(f)] != 0 || in_band[static_cast<size_t>(f)]) continue;
+      if (locked && (*locked)[static_cast<size_t>(f)]) continue;
       bool all = true, seam_face = false;
       for (int k = 0; k < 3; ++k) {
         const double d = dist[static_cast<size_t>(mesh.F(f, k))];
@@ -370,7 +327,6 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
       // however long the triangles), and faces within `band` of it.
       if (all || seam_face) in_band[static_cast<size_t>(f)] = 1;
     }
-  dbg_band = in_band;
   std::vector<std::array<int, 3>> band_faces;
   for (int f = 0; f < nf; ++f)
     if (in_band[static_cast<size_t>(f)]) {
@@ -387,12 +343,55 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     }
   const int m = static_cast<int>(global.size());
   if (m < 3) return fail("empty band");
-  std::vector<double> theta(static_cast<size_t>(m));
-  for (int i = 0; i < m; ++i) {
-    const Eigen::Vector3d d = pos(mesh, global[static_cast<size_t>(i)]) - centre;
-    theta[static_cast<size_t>(i)] = std::atan2(d.dot(e2), d.dot(e1));
+  // A dual arc across the band: a shortest chain of band faces from one touching the a side to
+  // one touching the b side. A closed walk in the band crosses it (uses one of its edges: the
+  // a-side boundary edge of the first face, the shared edges, the b-side boundary edge of the
+  // last face) an odd number of times exactly when it goes around the band an odd number of
+  // times (intersection number mod 2 with an arc joining the two boundaries).
+  auto side_edge = [&](int f, int label) {
+    for (int k = 0; k < 3; ++k) {
+      const int o = g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)];
+      if (o >= 0 && !in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == label) return k;
+    }
+    return -1;
+  };
+  std::vector<int> parent(static_cast<size_t>(nf), -2);
+  std::vector<int> queue;
+  for (int f = 0; f < nf; ++f)
+    if (in_band[static_cast<size_t>(f)] && side_edge(f, a) >= 0) {
+      parent[static_cast<size_t>(f)] = -1;
+      queue.push_back(f);
+    }
+  int arc_end = -1;
+  for (size_t qi = 0; qi < queue.size() && arc_end < 0; ++qi) {
+    const int f = queue[qi];
+    if (side_edge(f, b) >= 0) {
+      arc_end = f;
+      break;
+    }
+    for (int o : g.adj[static_cast<size_t>(f)])
+      if (o >= 0 && in_band[static_cast<size_t>(o)] && parent[static_cast<size_t>(o)] == -2) {
+        parent[static_cast<size_t>(o)] = f;
+        queue.push_back(o);
+      }
   }
-  // Band edges (unique), weight = length, crossing the half-plane theta = pi.
+  if (arc_end < 0) return fail("the band does not join the two parts");
+  std::vector<std::pair<int, int>> crossing;
+  auto edge_key = [&](int f, int k) {
+    const int u = mesh.F(f, k), w = mesh.F(f, (k + 1) % 3);
+    return std::make_pair(std::min(u, w), std::max(u, w));
+  };
+  crossing.push_back(edge_key(arc_end, side_edge(arc_end, b)));
+  int arc_start = arc_end;
+  for (int f = arc_end; parent[static_cast<size_t>(f)] >= 0; f = parent[static_cast<size_t>(f)]) {
+    const int pf = parent[static_cast<size_t>(f)];
+    for (int k = 0; k < 3; ++k)
+      if (g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)] == pf) crossing.push_back(edge_key(f, k));
+    arc_start = pf;
+  }
+  crossing.push_back(edge_key(arc_start, side_edge(arc_start, a)));
+  std::sort(crossing.begin(), crossing.end());
+  // Band edges (unique), weight = length, and whether they cross the arc.
   struct Edge {
     int to;
     double w;
@@ -410,20 +409,23 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
     for (const auto& [u, w] : edges) {
       const double len = (pos(mesh, global[static_cast<size_t>(u)]) - pos(mesh, global[static_cast<size_t>(w)])).norm();
-      const bool cross = std::abs(theta[static_cast<size_t>(u)] - theta[static_cast<size_t>(w)]) > M_PI;
+      const bool cross = std::binary_search(
+          crossing.begin(), crossing.end(),
+          std::make_pair(std::min(global[static_cast<size_t>(u)], global[static_cast<size_t>(w)]),
+                         std::max(global[static_cast<size_t>(u)], global[static_cast<size_t>(w)])));
       adj[static_cast<size_t>(u)].push_back({w, len, cross});
       adj[static_cast<size_t>(w)].push_back({u, len, cross});
     }
   }
-  // Sources: the upper ends of crossing edges.
+  // Sources: one end of each crossing edge (every odd loop passes through one).
   std::vector<int> sources;
-  for (int u = 0; u < m; ++u)
-    for (const Edge& e : adj[static_cast<size_t>(u)])
-      if (e.cross && theta[static_cast<size_t>(u)] > 0) {
-        sources.push_back(u);
-        break;
-      }
-  if (sources.empty()) return fail("the band does not go around the axis");
+  for (const auto& [u, w] : crossing) {
+    (void)w;
+    if (local[static_cast<size_t>(u)] >= 0) sources.push_back(local[static_cast<size_t>(u)]);
+  }
+  std::sort(sources.begin(), sources.end());
+  sources.erase(std::unique(sources.begin(), sources.end()), sources.end());
+  if (sources.empty()) return fail("no edge crosses the band");
   double best = kInf;
   std::vector<int> best_cycle;
   std::vector<double> d2(static_cast<size_t>(2 * m));
@@ -458,24 +460,11 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
       for (int x = goal; x != 2 * s; x = pred[static_cast<size_t>(x)]) best_cycle.push_back(x / 2);
     }
   }
-  if (best_cycle.size() < 3) return fail("no loop around the axis");
+  if (best_cycle.size() < 3) return fail("no loop goes around the band");
   {
     std::vector<int> sorted = best_cycle;
     std::sort(sorted.begin(), sorted.end());
     if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return fail("the shortest loop is not simple");  // not simple
-  }
-  if (getenv("SEG_DEBUG")) {
-    double wind = 0;
-    int crosses = 0;
-    for (size_t i = 0; i < best_cycle.size(); ++i) {
-      const int u = best_cycle[i], w = best_cycle[(i + 1) % best_cycle.size()];
-      double dt = theta[static_cast<size_t>(w)] - theta[static_cast<size_t>(u)];
-      if (std::abs(dt) > M_PI) ++crosses;
-      while (dt > M_PI) dt -= 2 * M_PI;
-      while (dt < -M_PI) dt += 2 * M_PI;
-      wind += dt;
-    }
-    fprintf(stderr, "DEBUG cycle %zu verts len %g winding %g crosses %d sources %zu\n", best_cycle.size(), best, wind / (2 * M_PI), crosses, sources.size());
   }
   std::vector<std::pair<int, int>> cycle_edges;
   for (size_t i = 0; i < best_cycle.size(); ++i) {
@@ -516,12 +505,6 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     }
   }
   bool changed = false;
-  int na = 0, nb = 0;
-  for (int f = 0; f < nf; ++f) {
-    if (!in_band[static_cast<size_t>(f)]) continue;
-    (reached[static_cast<size_t>(f)] ? na : nb)++;
-  }
-  if (nb == 0) return fail("the loop does not cut the band");  // the loop does not cut the band: leave it
   for (int f = 0; f < nf; ++f) {
     if (!in_band[static_cast<size_t>(f)]) continue;
     const int l = reached[static_cast<size_t>(f)] ? a : b;
@@ -530,7 +513,6 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
       changed = true;
     }
   }
-  (void)na;
   if (loop_length) *loop_length = best;
   return changed;
 }
@@ -614,6 +596,41 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
     for (int v : touched) dist[static_cast<size_t>(v)] = kInf;
     for (int v : touched_other) other[static_cast<size_t>(v)] = kInf;
     for (int v : touched_hop) hop[static_cast<size_t>(v)] = -1;
+  }
+  // The band's outer boundaries: snapped to a shortest loop nearby, like the seams, never giving
+  // up the core or the first rings of the band.
+  if (options.snap > 0) {
+    std::vector<char> locked(static_cast<size_t>(nf), 0);
+    for (int f = 0; f < nf; ++f)
+      if (face_label[static_cast<size_t>(f)] == part) locked[static_cast<size_t>(f)] = 1;
+    for (const auto& [c, nb] : my_cuts) {
+      std::vector<int> seeds = seams[static_cast<size_t>(c)].vertices, touched_hop;
+      band_rings(mesh, g, face_label, nb, seeds, options.min_rings, hop, touched_hop);
+      for (int v : touched_hop)
+        for (int f : g.vertex_faces[static_cast<size_t>(v)]) {
+          if (face_label[static_cast<size_t>(f)] != nb || !in[static_cast<size_t>(f)]) continue;
+          bool ring = true;
+          for (int k = 0; k < 3; ++k) {
+            const int h = hop[static_cast<size_t>(mesh.F(f, k))];
+            ring = ring && h >= 0 && h <= options.min_rings;
+          }
+          if (ring) locked[static_cast<size_t>(f)] = 1;
+        }
+      for (int v : touched_hop) hop[static_cast<size_t>(v)] = -1;
+    }
+    for (const auto& [c, nb] : my_cuts) {
+      // 0: the part as grown so far, 1: the rest of this neighbour, 2: everything else.
+      std::vector<int> tmp(static_cast<size_t>(nf), 2);
+      for (int f = 0; f < nf; ++f) {
+        if (in[static_cast<size_t>(f)]) tmp[static_cast<size_t>(f)] = 0;
+        else if (face_label[static_cast<size_t>(f)] == nb) tmp[static_cast<size_t>(f)] = 1;
+      }
+      const double w = options.band_width[static_cast<size_t>(c)];
+      if (snap_seam_to_shortest_loop(mesh, g, tmp, 0, 1, options.snap * w, &locked)) {
+        ++r.snapped_bands;
+        for (int f = 0; f < nf; ++f) in[static_cast<size_t>(f)] = tmp[static_cast<size_t>(f)] == 0;
+      }
+    }
   }
 
   // Refinement.

@@ -42,15 +42,18 @@ void clean_face_labels(const Mesh& mesh, const FaceGraph& g, std::vector<int>& f
                        int labels, LabelCleanup* cleanup = nullptr);
 
 /// Moves the boundary between the faces labelled a and b to the shortest closed edge loop that
-/// winds once around `axis` (through the seam's centroid) among the edges of a- and b-faces
-/// within edge-graph distance `band` of the current seam (the loop is found on the double cover
-/// of the band cut along one half-plane through the axis, by Dijkstra from each vertex next to
-/// the half-plane). The band's faces are then relabelled by the side of the loop they lie on.
-/// Nothing changes (returns false) when the seam is too short, the band is not an annulus
-/// around the axis, or the loop would not separate the two parts. `loop_length` (optional)
+/// goes once around the band of a- and b-faces within edge-graph distance `band` of the current
+/// seam (plus every face touching the seam). "Once around" is decided topologically: the loop
+/// crosses a dual arc of band faces joining the a side to the b side an odd number of times; the
+/// loop is found by Dijkstra on the band's double cover (parity flips on the arc's edges) from
+/// each vertex of the arc. The band's faces are then relabelled by the side of the loop they lie
+/// on. Faces with (*locked)[f] set are never in the band (they keep their label). Nothing
+/// changes (returns false, `why` says why) when the seam is too short, the band does
+/// not join the two parts, or the loop would not separate them. `loop_length` (optional)
 /// receives the new seam length.
 bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vector<int>& face_label,
-                                int a, int b, const Eigen::Vector3d& axis, double band,
+                                int a, int b, double band,
+                                const std::vector<char>* locked = nullptr,
                                 double* loop_length = nullptr, std::string* why = nullptr);
 
 /// Where the cores of the two parts of a cut meet on one mesh.
@@ -69,6 +72,9 @@ struct GrowOptions {
   std::vector<double> band_width;
   /// Every part grows at least this many rings of faces past each cut.
   int min_rings = 1;
+  /// The outer boundary of each band is snapped to the shortest loop around the limb within
+  /// snap * band_width of it (0: off); the part's core and first rings are kept.
+  double snap = 0.5;
   /// Refinement sweeps (hole filling, degenerate-triangle removal, fan completion).
   int max_refine_iterations = 40;
 };
@@ -87,6 +93,7 @@ struct PartRegion {
   int removed_triangles = 0;  ///< band triangles with two boundary edges dropped
   int fan_triangles = 0;      ///< triangles added to complete a fan (thesis Fig. 3.3)
   int filled_faces = 0;       ///< faces added to close holes that are not cut loops
+  int snapped_bands = 0;      ///< band boundaries snapped to a shortest loop
 };
 
 /// Grows part `part` (faces labelled `part` in face_label) past each of its cuts and refines

@@ -1,6 +1,7 @@
 #include "stages/segment/segment.h"
 
 #include <algorithm>
+#include <ctime>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -299,6 +300,14 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
   const FaceGraph gs = build_face_graph(source), gt = build_face_graph(target);
   const double edge_s = mean_edge_length(source), edge_t = mean_edge_length(target);
 
+  std::clock_t tick = std::clock();
+  auto phase = [&](const char* what) {
+    const std::clock_t now = std::clock();
+    log_verbose(std::string("segment: ") + what + ": " +
+                std::to_string(static_cast<double>(now - tick) / CLOCKS_PER_SEC) + " s CPU");
+    tick = now;
+  };
+  phase("face graphs");
   // 1. Filtering.
   std::map<int, int> partner;
   for (const auto& p : match.pairs)
@@ -377,6 +386,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       }
     }
     if (bad.empty()) {
+      phase("skeleton pieces");
       // Surfaces.
       LabelCleanup cl_s, cl_t;
       fl_s = label_faces(source, gs, label_vertices(source, gs, ss, ps, o.boundary_smoothing),
@@ -386,6 +396,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       fl_t = label_faces(target, gt, vt, pt.count, &cl_t);
       log_verbose("segment: label cleanup moved " + str(cl_s.islands + cl_s.teeth) +
                   " source and " + str(cl_t.islands + cl_t.teeth) + " target faces");
+      phase("labels");
       if (o.cut_snap > 0) {
         // Snap every seam to the shortest loop around the cut axis nearby.
         for (int side = 0; side < 2; ++side) {
@@ -397,11 +408,10 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
           int snapped = 0;
           for (size_t c = 0; c < cuts.size(); ++c) {
             const auto& sc = ps.cut_sides[c];
-            const Eigen::Vector3d axis = side == 0 ? cs[c].tangent : ct[c].tangent;
             std::string why;
-            if (snap_seam_to_shortest_loop(m, g, fl, sc[0], sc[1], axis,
+            if (snap_seam_to_shortest_loop(m, g, fl, sc[0], sc[1],
                                            std::max(min_band, o.cut_snap * seams[c].radius),
-                                           nullptr, &why))
+                                           nullptr, nullptr, &why))
               ++snapped;
             else if (!why.empty())
               log_verbose(std::string("segment: ") + (side == 0 ? "source" : "target") +
@@ -413,6 +423,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
                       " seams snapped to a shortest loop");
         }
       }
+      phase("seam snapping");
       std::vector<int> count_s(static_cast<size_t>(ps.count), 0), count_t(static_cast<size_t>(ps.count), 0);
       for (int l : fl_s) ++count_s[static_cast<size_t>(l)];
       for (int l : fl_t) ++count_t[static_cast<size_t>(l)];
@@ -456,6 +467,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
   const int nparts = ps.count, ncuts = static_cast<int>(cuts.size());
   const std::vector<std::array<int, 2>> cut_parts = ps.cut_sides;
 
+  phase("checks");
   // 4-5. Grow and refine every part on both meshes.
   const auto seam_s = cut_seams(source, gs, fl_s, cut_parts);
   const auto seam_t = cut_seams(target, gt, fl_t, cut_parts);
@@ -478,6 +490,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
     }
   }
 
+  phase("growing and refinement");
   // 6. Topology and the open loop.
   const double diag_s = std::max(bbox_diagonal(source), 1e-300);
   const double diag_t = std::max(bbox_diagonal(target), 1e-300);
@@ -681,6 +694,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
     sc.target_t = ct[static_cast<size_t>(c)].t;
     seg.cuts.push_back(sc);
   }
+  phase("loops and matching points");
   log_info("segment: " + str(nparts) + " parts, " + str(ncuts) + " cuts (" +
            str(static_cast<int>(fs.removed_tips.size())) + " terminal paths filtered, " +
            str(static_cast<int>(report.dropped_cuts.size())) + " cuts dropped)");

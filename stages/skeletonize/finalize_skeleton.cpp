@@ -1,6 +1,8 @@
 #include "stages/skeletonize/finalize_skeleton.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -287,6 +289,28 @@ class Finalizer {
         }
       }
       if (raw_in) continue;
+      ++moved_;
+      // Outside (the contracted curve can cut through concave thin parts): the smallest move
+      // inside, across the closest surface point to the middle of the chord behind it.
+      {
+        Vec3 q;
+        bvh_.squared_distance(raw, &q);
+        Vec3 dir = q - raw;
+        if (dir.norm() > 0) {
+          dir.normalize();
+          const double s1 = bvh_.first_hit(raw, dir, 0.0);
+          if (std::isfinite(s1)) {
+            const double s2 = bvh_.first_hit(raw, dir, s1 * (1 + 1e-9) + margin_ * 1e-3);
+            if (std::isfinite(s2)) {
+              const Vec3 mid = raw + 0.5 * (s1 + s2) * dir;
+              if (inside(mid)) {
+                g.pos[n] = mid;
+                continue;
+              }
+            }
+          }
+        }
+      }
       if (w[n] > 0) {
         const Vec3 c = sum[n] / w[n];
         if (inside(c)) {
@@ -294,7 +318,6 @@ class Finalizer {
           continue;
         }
       }
-      if (raw_in) continue;
       // Neither inside: step inward from the closest surface point.
       const Vec3 start = w[n] > 0 ? Vec3(sum[n] / w[n]) : raw;
       Vec3 q;
@@ -332,26 +355,69 @@ class Finalizer {
     const int nv = mesh_.num_vertices();
     const double min_vertices =
         std::max<double>(opt_.prune_min_vertices, opt_.prune_vertex_fraction * nv);
+    // Inscribed radius (distance to the surface) of every node.
+    std::vector<double> inscribed(s.nodes.size());
+    for (size_t n = 0; n < s.nodes.size(); ++n)
+      inscribed[n] = surface_distance(s.nodes[n].position);
+    std::vector<char> on_branch(s.nodes.size(), 0);
     int best = -1;
     double best_score = std::numeric_limits<double>::infinity();
     for (const SkeletonBranch& b : s.branches) {
       const int a = b.nodes.front(), z = b.nodes.back();
       const int da = deg[static_cast<size_t>(a)], dz = deg[static_cast<size_t>(z)];
-      int junction;
-      if (da == 1 && dz >= 3)
+      int junction, terminal;
+      if (da == 1 && dz >= 3) {
         junction = z;
-      else if (dz == 1 && da >= 3)
+        terminal = a;
+      } else if (dz == 1 && da >= 3) {
         junction = a;
-      else
+        terminal = z;
+      } else {
         continue;
-      const double r = surface_distance(s.nodes[static_cast<size_t>(junction)].position);
+      }
+      const double r = std::max(inscribed[static_cast<size_t>(junction)], 1e-300);
       int count = 0;
       for (int n : b.nodes)
         if (n != junction) count += static_cast<int>(s.nodes[static_cast<size_t>(n)].vertices.size());
-      const double score = b.length / std::max(r, 1e-300);
-      const bool spurious = score < opt_.prune_length_ratio || count < min_vertices;
+      // How far the terminal sticks out of the rest of the skeleton: its distance to the
+      // nearest node off its branch (or the junction) relative to that node's inscribed radius.
+      for (int n : b.nodes) on_branch[static_cast<size_t>(n)] = 1;
+      on_branch[static_cast<size_t>(junction)] = 0;
+      const Vec3& tp = s.nodes[static_cast<size_t>(terminal)].position;
+      double protrusion = std::numeric_limits<double>::infinity();
+      for (size_t n = 0; n < s.nodes.size(); ++n) {
+        if (on_branch[n]) continue;
+        protrusion = std::min(protrusion, (s.nodes[n].position - tp).norm() /
+                                              std::max(inscribed[n], 1e-300));
+      }
+      for (int n : b.nodes) on_branch[static_cast<size_t>(n)] = 0;
+      // Slenderness: length over the branch's typical thickness (median node radius, the mean
+      // distance of a node to its vertices). A bump is about as long as it is thick.
+      std::vector<double> radii;
+      for (int n : b.nodes) {
+        if (n == junction) continue;
+        const SkeletonNode& sn = s.nodes[static_cast<size_t>(n)];
+        double sum = 0;
+        for (int v : sn.vertices) sum += (mesh_.V.row(v).transpose() - sn.position).norm();
+        if (!sn.vertices.empty()) radii.push_back(sum / static_cast<double>(sn.vertices.size()));
+      }
+      double thickness = 0;
+      if (!radii.empty()) {
+        std::nth_element(radii.begin(), radii.begin() + radii.size() / 2, radii.end());
+        thickness = radii[radii.size() / 2];
+      }
+      const double slender = thickness > 0 ? b.length / thickness : 0.0;
+      // Normalised so that below 1 is spurious.
+      const double score =
+          std::min({b.length / r / opt_.prune_length_ratio, protrusion / opt_.prune_length_ratio,
+                    opt_.prune_min_slenderness > 0 ? slender / opt_.prune_min_slenderness
+                                                   : std::numeric_limits<double>::infinity()});
+      if (std::getenv("XPARAM_PRUNE_DEBUG"))  // DEV ONLY
+        std::fprintf(stderr, "terminal %d: length %.3g r_j %.3g len/r %.3f protrusion %.3f slender %.3f count %d\n",
+                     terminal, b.length, r, b.length / r, protrusion, slender, count);
+      const bool spurious = score < 1.0 || count < min_vertices;
       if (!spurious) continue;
-      // The fewest vertices first among tiny ones, then the shortest relative to the radius.
+      // The fewest vertices first among tiny ones, then the least protruding.
       const double key = count < min_vertices ? -1.0 / (1.0 + count) : score;
       if (key < best_score) {
         best_score = key;
@@ -577,6 +643,9 @@ class Finalizer {
   Adjacency adj_;
   Eigen::VectorXd area_;
   double margin_ = 0;
+
+ public:
+  mutable int moved_ = 0;
 };
 
 int mesh_genus(const Mesh& mesh) {
@@ -654,12 +723,14 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
     for (int v : n.vertices) sum += (mesh.V.row(v).transpose() - n.position).norm();
     n.radius = n.vertices.empty() ? 0.0 : sum / static_cast<double>(n.vertices.size());
   }
+  log_verbose("finalize: " + std::to_string(fin.moved_) + " node placements outside the surface");
   {
     std::ostringstream os;
     os << "finalize: " << st.raw_nodes << " raw nodes -> " << s.nodes.size() << " nodes, "
        << s.terminals.size() << " terminals, " << s.junctions.size() << " junctions; removed "
        << st.removed_empty_nodes << " empty nodes, pruned " << st.pruned_branches
-       << " branches, relabelled " << st.relabelled_vertices << " vertices";
+       << " branches, relabelled " << st.relabelled_vertices << " vertices, cut "
+       << st.removed_cycle_edges << " cycle edges";
     log_verbose(os.str());
   }
   if (stats) *stats = st;

@@ -14,9 +14,15 @@
 namespace xparam {
 
 struct FinalizeOptions {
-  /// A terminal branch is pruned when its length is below this multiple of the radius of the
-  /// junction it hangs from (it does not stick out of the junction's region).
+  /// A terminal branch is pruned when its length is below this multiple of the inscribed radius
+  /// (distance to the surface) at the junction it hangs from, or when its terminal lies closer
+  /// than this multiple of the inscribed radius to a node off the branch (it does not stick out
+  /// of the rest of the shape) ...
   double prune_length_ratio = 1.0;
+  /// ... or when its length is below this multiple of its thickness (median over its nodes of
+  /// the mean distance to their vertices): a bump about as long as it is wide, not a limb
+  /// (0 disables) ...
+  double prune_min_slenderness = 2.0;
   /// ... or when it owns fewer surface vertices than this fraction of the mesh's vertices ...
   double prune_vertex_fraction = 0.001;
   /// ... or fewer than this many vertices.
@@ -32,8 +38,8 @@ struct FinalizeOptions {
   /// Jacobi iterations smoothing the arc-length coordinate over each branch region.
   int coordinate_smoothing = 4;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(FinalizeOptions, prune_length_ratio, prune_vertex_fraction,
-                                   prune_min_vertices, centring, projection_window,
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(FinalizeOptions, prune_length_ratio, prune_min_slenderness,
+                                   prune_vertex_fraction, prune_min_vertices, centring, projection_window,
                                    coordinate_smoothing)
 
 /// What finalize did (for logs and tests).

@@ -55,7 +55,9 @@ int main(int argc, char** argv) {
   FinalizeOptions& f = o.finalize;
   app.add_param("--prune-length-ratio", f.prune_length_ratio,
                 "Prune terminal branches shorter than this multiple of their junction's inscribed "
-                "radius");
+                "radius, or ending this close (in inscribed radii) to the rest of the skeleton");
+  app.add_param("--prune-min-slenderness", f.prune_min_slenderness,
+                "Prune terminal branches shorter than this multiple of their thickness (0: off)");
   app.add_param("--prune-vertex-fraction", f.prune_vertex_fraction,
                 "Prune terminal branches owning fewer than this fraction of the vertices");
   app.add_param("--prune-min-vertices", f.prune_min_vertices,

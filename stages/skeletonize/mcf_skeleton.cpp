@@ -16,6 +16,8 @@
 #include "common/cotangent_laplacian.h"
 #include "common/errors.h"
 #include "common/log.h"
+#include "common/mesh_io.h"
+#include <cstdlib>
 #include "stages/skeletonize/mesh_bvh.h"
 
 namespace xparam {
@@ -207,6 +209,7 @@ class Contraction {
   }
 
   // P: medial point per input vertex (rows of input vertices still alive are used).
+  bool is_fixed(size_t i) const { return tm_.property(fixed_, tm_.vertex_handle(static_cast<unsigned>(i))); }
   void set_poles(const Eigen::MatrixXd& P, const std::vector<char>& valid) {
     for (auto v : tm_.vertices()) {
       const int i = tm_.property(rep_, v);
@@ -362,7 +365,7 @@ class Contraction {
     SpMat D(nfree, nfree);
     D.setFromTriplets(diag.begin(), diag.end());
     N += D;
-    Eigen::SimplicialLDLT<SpMat, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
+    Eigen::SimplicialLLT<SpMat, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
     solver.compute(N);
     if (solver.info() != Eigen::Success)
       throw AlgorithmError("compute_mcf_skeleton: factorization of the contraction system failed");
@@ -772,6 +775,14 @@ RawSkeleton compute_mcf_skeleton(const Mesh& mesh, const McfOptions& options, Mc
   std::vector<int> input_to_meso;
   contraction.export_meso(mesh.num_vertices(), P, F, input_to_meso);
   CurveResult curve = meso_to_curve(P, F);
+  if (const char* dump = std::getenv("XPARAM_MCF_DUMP")) {  // DEV ONLY
+    Mesh mm; mm.V.resize(P.size(),3); mm.F.resize(F.size(),3);
+    for (size_t i=0;i<P.size();++i) mm.V.row(i)=P[i].transpose();
+    for (size_t f=0;f<F.size();++f) mm.F.row(f) << F[f][0],F[f][1],F[f][2];
+    MeshWriteOptions w; w.vertex_colors.resize(P.size(),3);
+    for (size_t i=0;i<P.size();++i) w.vertex_colors.row(i) = contraction.is_fixed(i) ? Eigen::RowVector3d(1,0,0) : Eigen::RowVector3d(0.7,0.7,0.7);
+    write_mesh(dump, mm, w);
+  }
   RawSkeleton raw;
   raw.node_positions = curve.positions;
   raw.edges = curve.edges;

@@ -1,6 +1,7 @@
 #include "stages/skeletonize/skeletonize.h"
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 #include "common/errors.h"
@@ -40,6 +41,16 @@ Skeleton run_skeletonize(const SkeletonizeOptions& options, const Mesh& mesh) {
 #endif
   } else {
     throw UsageError("unknown method '" + options.method + "' (expected mcf or levelset)");
+  }
+  if (const char* dump = std::getenv("XPARAM_RAW_DUMP")) {  // DEV ONLY
+    Skeleton r;
+    for (size_t i = 0; i < raw.node_positions.size(); ++i) { SkeletonNode n; n.id = i; n.position = raw.node_positions[i]; r.nodes.push_back(n); }
+    r.edges = raw.edges;
+    rebuild_skeleton_topology(r);
+    r.mesh_vertices = mesh.num_vertices(); r.mesh_faces = mesh.num_faces();
+    r.vertex_node = raw.vertex_node;
+    for (int i = 0; i < mesh.num_vertices(); ++i) { SkeletonCoordinate c; c.branch = 0; c.t = 0; c.point = raw.node_positions[raw.vertex_node[i]]; r.vertex_coord.push_back(c); }
+    write_json_document(dump, skeleton_to_json(r));
   }
   Skeleton s = finalize_skeleton(mesh, raw, options.finalize);
   std::ostringstream os;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numeric>
@@ -23,6 +24,8 @@ struct TerminalInfo {
   double limb_share = 0; ///< vertex share of the limb (the part cut off at its root)
   double logr = 0;       ///< log(mean limb radius / median radius)
   bool has_radius = false;
+  double own_logr = 0;   ///< log(mean own branch radius / median radius)
+  bool has_own_radius = false;
   int limb_root = -1;
   double unmatched_cost = 0;
   bool significant = false;
@@ -80,9 +83,16 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
     size_t lo = br->nodes.front() == node ? 0 : 1;
     size_t hi = br->nodes.front() == node ? br->nodes.size() - 1 : br->nodes.size();
     if (br->nodes.size() == 1) hi = 1;
-    double w = 0;
-    for (size_t k = lo; k < hi; ++k) w += tree.weights()[static_cast<size_t>(br->nodes[k])];
+    double w = 0, r = 0;
+    for (size_t k = lo; k < hi; ++k) {
+      w += tree.weights()[static_cast<size_t>(br->nodes[k])];
+      r += s.nodes[static_cast<size_t>(br->nodes[k])].radius;
+    }
     t.share = w / tree.total_weight();
+    if (hi > lo && tree.median_radius() > 0 && r > 0) {
+      t.own_logr = std::log((r / static_cast<double>(hi - lo)) / tree.median_radius());
+      t.has_own_radius = std::isfinite(t.own_logr);
+    }
   }
   // The limb: walk towards the body centre through junctions whose side subtrees are all
   // small spurs (toes, fingers, ears: shorter than spur_extent * D or spur_ratio * the
@@ -127,21 +137,34 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
 /// Robust (capped) squared residual.
 double rho(double x) { return std::min(x * x, 9.0); }
 
+/// Length, share and radius of one "extent" of a terminal: its own branch or its limb.
+struct Extent {
+  double len, share, logr;
+  bool has_radius;
+};
+
+double extent_cost(const Extent& a, const Extent& b, const SkelmatchOptions& o) {
+  double ss = o.sigma_share_base + o.sigma_share_relative * std::max(a.share, b.share);
+  double c = rho((a.len - b.len) / o.sigma_length) + rho((a.share - b.share) / ss);
+  if (a.has_radius && b.has_radius) c += rho((a.logr - b.logr) / o.sigma_radius);
+  return c;
+}
+
+/// Mean of the squared, capped descriptor residuals: eccentricity and centre distance, and
+/// length, vertex share and radius of the best-agreeing combination of own branch and limb
+/// on either side (a toe's limb may match a leg's own branch, an ear's branch an ear's).
 double unary_cost(const TerminalInfo& a, const TerminalInfo& b, const SkelmatchOptions& o) {
-  // Limb descriptors count fully, the terminal's own branch half (it is unreliable where a
-  // limb ends in several toes).
-  double sum = 0, n = 0;
-  auto share_sigma = [&](double x, double y) {
-    return o.sigma_share_base + o.sigma_share_relative * std::max(x, y);
-  };
-  sum += rho((a.ecc - b.ecc) / o.sigma_eccentricity), n += 1;
-  sum += rho((a.dcore - b.dcore) / o.sigma_eccentricity), n += 1;
-  sum += rho((a.limb_len - b.limb_len) / o.sigma_length), n += 1;
-  sum += rho((a.limb_share - b.limb_share) / share_sigma(a.limb_share, b.limb_share)), n += 1;
-  sum += 0.5 * rho((a.len - b.len) / o.sigma_length), n += 0.5;
-  sum += 0.5 * rho((a.share - b.share) / share_sigma(a.share, b.share)), n += 0.5;
-  if (a.has_radius && b.has_radius) sum += rho((a.logr - b.logr) / o.sigma_radius), n += 1;
-  return sum / n;
+  const Extent ea[2] = {{a.len, a.share, a.own_logr, a.has_own_radius},
+                        {a.limb_len, a.limb_share, a.logr, a.has_radius}};
+  const Extent eb[2] = {{b.len, b.share, b.own_logr, b.has_own_radius},
+                        {b.limb_len, b.limb_share, b.logr, b.has_radius}};
+  double best = std::numeric_limits<double>::infinity();
+  for (const Extent& x : ea)
+    for (const Extent& y : eb) best = std::min(best, extent_cost(x, y, o));
+  const bool radius = (a.has_radius || a.has_own_radius) && (b.has_radius || b.has_own_radius);
+  double sum = rho((a.ecc - b.ecc) / o.sigma_eccentricity) +
+               rho((a.dcore - b.dcore) / o.sigma_eccentricity) + best;
+  return sum / (radius ? 5.0 : 4.0);
 }
 
 /// Normalised triple product of the directions of a, b, c from their median node, in [-1, 1].
@@ -178,6 +201,32 @@ class OrientationTable {
   size_t n_;
   std::vector<float> v_;
 };
+
+/// Groups terminals of one limb (same limb root, closer than 2 * spur_extent * D): the toes of
+/// a foot, the fingers of a hand. Returns a group id per terminal (ids 0.., by first member).
+std::vector<int> limb_groups(const SkeletonTree& tree, const std::vector<TerminalInfo>& t,
+                             const SkelmatchOptions& o) {
+  std::vector<int> g(t.size());
+  std::iota(g.begin(), g.end(), 0);
+  std::function<int(int)> find = [&](int x) {
+    return g[static_cast<size_t>(x)] == x ? x : g[static_cast<size_t>(x)] = find(g[static_cast<size_t>(x)]);
+  };
+  for (size_t a = 0; a < t.size(); ++a)
+    for (size_t b = a + 1; b < t.size(); ++b)
+      if (t[a].limb_root == t[b].limb_root &&
+          tree.distance(t[a].node, t[b].node) < 2 * o.spur_extent * tree.D()) {
+        int x = find(static_cast<int>(a)), y = find(static_cast<int>(b));
+        if (x != y) g[static_cast<size_t>(std::max(x, y))] = std::min(x, y);
+      }
+  std::vector<int> id(t.size(), -1), out(t.size());
+  int next = 0;
+  for (size_t a = 0; a < t.size(); ++a) {
+    int r = find(static_cast<int>(a));
+    if (id[static_cast<size_t>(r)] < 0) id[static_cast<size_t>(r)] = next++;
+    out[a] = id[static_cast<size_t>(r)];
+  }
+  return out;
+}
 
 struct Terms {
   double unary = 0, pairwise = 0, orientation = 0, unmatched = 0;
@@ -226,6 +275,28 @@ class Search {
     nft_ = tgt_.size();
     for (const auto& t : src_) nodes_s_.push_back(t.node);
     for (const auto& t : tgt_) nodes_t_.push_back(t.node);
+    gsrc_ = limb_groups(S, src_, o);
+    gtgt_ = limb_groups(T, tgt_, o);
+    // A limb none of whose terminals is matched costs what the limb is worth beyond what its
+    // terminals already cost (dropping a whole camel leg is not as cheap as its toe stubs).
+    auto extras = [&](const std::vector<TerminalInfo>& v, const std::vector<int>& g) {
+      size_t n = g.empty() ? 0 : static_cast<size_t>(*std::max_element(g.begin(), g.end()) + 1);
+      std::vector<double> len(n, 0.0), share(n, 0.0), own(n, 0.0), extra(n, 0.0);
+      for (size_t k = 0; k < v.size(); ++k) {
+        size_t a = static_cast<size_t>(g[k]);
+        len[a] = std::max(len[a], v[k].limb_len);
+        share[a] = std::max(share[a], v[k].limb_share);
+        own[a] += v[k].unmatched_cost;
+      }
+      for (size_t a = 0; a < n; ++a)
+        extra[a] = std::max(0.0, o.unmatched_base + o.unmatched_length * std::min(len[a], 0.5) +
+                                     o.unmatched_share * std::min(share[a], 0.3) - own[a]);
+      return extra;
+    };
+    gextra_s_ = extras(src_, gsrc_);
+    gextra_t_ = extras(tgt_, gtgt_);
+    glast_s_.assign(gextra_s_.size(), 0);
+    for (size_t i = 0; i < nfs_; ++i) glast_s_[static_cast<size_t>(gsrc_[i])] = i;
     for (const auto& p : pins) {
       nodes_s_.push_back(p.first);
       nodes_t_.push_back(p.second);
@@ -280,53 +351,89 @@ class Search {
   void run() {
     assign_.assign(nfs_, -1);
     used_.assign(nft_, 0);
+    gmatched_s_.assign(gextra_s_.size(), 0);
+    gpartner_s_.assign(gextra_s_.size(), -1);
+    gpartner_t_.assign(gextra_t_.size(), -1);
     matched_ = pins_;
     dfs(0, Terms());
   }
 
-  /// Voting; returns the chosen assignment and per-pair vote shares.
+  /// Voting; returns the chosen assignment and per-pair vote shares. Electors vote for limb
+  /// correspondences (groups of terminals: toes of one foot, fingers of one hand), so that
+  /// equivalent choices inside a group do not split the vote; inside a group pair the member
+  /// pairs with the most individual votes are taken.
   std::vector<int> vote(std::vector<double>* share) const {
     std::vector<int> result(nfs_, -1);
     share->assign(nfs_, 0.0);
     if (electors_.empty()) return result;
     const double c0 = electors_.front().cost;
-    std::vector<std::vector<double>> votes(nfs_, std::vector<double>(nft_ + 1, 0.0));
-    std::vector<double> tnone(nft_, 0.0);
+    const size_t ngs = static_cast<size_t>(*std::max_element(gsrc_.begin(), gsrc_.end()) + 1);
+    const size_t ngt = nft_ ? static_cast<size_t>(*std::max_element(gtgt_.begin(), gtgt_.end()) + 1) : 0;
+    std::vector<std::vector<double>> V(nfs_, std::vector<double>(nft_ + 1, 0.0));
+    std::vector<double> vtnone(nft_, 0.0);
+    std::vector<std::vector<double>> G(ngs, std::vector<double>(ngt, 0.0));
+    std::vector<double> gsnone(ngs, 0.0), gtnone(ngt, 0.0);
     double wsum = 0;
     for (const auto& e : electors_) {
-      double w = std::exp(-(e.cost - c0) / std::max(1e-9, o_.vote_temperature));
+      const double w = std::exp(-(e.cost - c0) / std::max(1e-9, o_.vote_temperature));
       wsum += w;
-      std::vector<char> used(nft_, 0);
+      std::vector<char> tused(nft_, 0), gs_used(ngs, 0), gt_used(ngt, 0);
+      std::vector<std::vector<char>> gpair(ngs, std::vector<char>(ngt, 0));
       for (size_t i = 0; i < nfs_; ++i) {
         int j = e.assign[i];
-        votes[i][j < 0 ? nft_ : static_cast<size_t>(j)] += w;
-        if (j >= 0) used[static_cast<size_t>(j)] = 1;
+        V[i][j < 0 ? nft_ : static_cast<size_t>(j)] += w;
+        if (j < 0) continue;
+        tused[static_cast<size_t>(j)] = 1;
+        size_t a = static_cast<size_t>(gsrc_[i]), b = static_cast<size_t>(gtgt_[static_cast<size_t>(j)]);
+        gs_used[a] = gt_used[b] = 1;
+        gpair[a][b] = 1;
       }
       for (size_t j = 0; j < nft_; ++j)
-        if (!used[j]) tnone[j] += w;
+        if (!tused[j]) vtnone[j] += w;
+      for (size_t a = 0; a < ngs; ++a) {
+        if (!gs_used[a]) gsnone[a] += w;
+        for (size_t b = 0; b < ngt; ++b)
+          if (gpair[a][b]) G[a][b] += w;
+      }
+      for (size_t b = 0; b < ngt; ++b)
+        if (!gt_used[b]) gtnone[b] += w;
     }
     struct Item {
-      double v;
+      double g, v;
       size_t i, j;
     };
     std::vector<Item> items;
     for (size_t i = 0; i < nfs_; ++i)
       for (size_t j = 0; j < nft_; ++j)
-        if (votes[i][j] > 0) items.push_back({votes[i][j], i, j});
+        if (V[i][j] > 0)
+          items.push_back({G[static_cast<size_t>(gsrc_[i])][static_cast<size_t>(gtgt_[j])], V[i][j], i, j});
     std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
+      if (a.g != b.g) return a.g > b.g;
       if (a.v != b.v) return a.v > b.v;
       if (a.i != b.i) return a.i < b.i;
       return a.j < b.j;
     });
     std::vector<char> sdone(nfs_, 0), tdone(nft_, 0);
+    std::vector<int> gs_partner(ngs, -1), gt_partner(ngt, -1);
     for (const auto& it : items) {
       if (sdone[it.i] || tdone[it.j]) continue;
-      if (it.v < votes[it.i][nft_] || it.v < tnone[it.j]) continue;
+      const int a = gsrc_[it.i], b = gtgt_[it.j];
+      const bool first = gs_partner[static_cast<size_t>(a)] < 0 && gt_partner[static_cast<size_t>(b)] < 0;
+      if (first) {
+        // A new limb pair: the group vote must beat leaving either limb unmatched.
+        if (it.g < gsnone[static_cast<size_t>(a)] || it.g < gtnone[static_cast<size_t>(b)]) continue;
+      } else {
+        // A further member pair of an already matched limb pair (e.g. toe to toe): needs its
+        // own majority.
+        if (gs_partner[static_cast<size_t>(a)] != b || gt_partner[static_cast<size_t>(b)] != a) continue;
+        if (it.v < V[it.i][nft_] || it.v < vtnone[it.j]) continue;
+      }
       sdone[it.i] = tdone[it.j] = 1;
+      gs_partner[static_cast<size_t>(a)] = b;
+      gt_partner[static_cast<size_t>(b)] = a;
       result[it.i] = static_cast<int>(it.j);
+      (*share)[it.i] = (first ? it.g : it.v) / wsum;
     }
-    for (size_t i = 0; i < nfs_; ++i)
-      (*share)[i] = result[i] >= 0 ? votes[i][static_cast<size_t>(result[i])] / wsum : 0.0;
     return result;
   }
 
@@ -335,6 +442,16 @@ class Search {
     Terms t;
     std::vector<std::pair<size_t, size_t>> m = pins_;
     std::vector<char> used(nft_, 0);
+    std::vector<char> gs_hit(gextra_s_.size(), 0), gt_hit(gextra_t_.size(), 0);
+    for (size_t i = 0; i < nfs_; ++i)
+      if (assign[i] >= 0) {
+        gs_hit[static_cast<size_t>(gsrc_[i])] = 1;
+        gt_hit[static_cast<size_t>(gtgt_[static_cast<size_t>(assign[i])])] = 1;
+      }
+    for (size_t a = 0; a < gextra_s_.size(); ++a)
+      if (!gs_hit[a]) t.unmatched += gextra_s_[a];
+    for (size_t b = 0; b < gextra_t_.size(); ++b)
+      if (!gt_hit[b]) t.unmatched += gextra_t_[b];
     for (size_t i = 0; i < nfs_; ++i) {
       int j = assign[i];
       if (j < 0) {
@@ -407,25 +524,28 @@ class Search {
   bool complete() const { return !aborted_; }
   int n_ref() const { return n_ref_; }
   json descriptors() const {
-    auto one = [](const std::vector<TerminalInfo>& v) {
+    auto one = [](const std::vector<TerminalInfo>& v, const std::vector<int>& groups) {
       json a = json::array();
-      for (const auto& t : v)
+      for (size_t k = 0; k < v.size(); ++k) {
+        const TerminalInfo& t = v[k];
         a.push_back({{"node", t.node},
                      {"eccentricity", t.ecc},
                      {"centre_distance", t.dcore},
                      {"branch_length", t.len},
                      {"vertex_share", t.share},
                      {"limb_root", t.limb_root},
+                     {"limb_group", groups[k]},
                      {"limb_length", t.limb_len},
                      {"limb_share", t.limb_share},
                      {"log_radius", t.has_radius ? json(t.logr) : json(nullptr)},
                      {"unmatched_cost", t.unmatched_cost}});
+      }
       std::stable_sort(a.begin(), a.end(), [](const json& x, const json& y) {
         return x["node"].get<int>() < y["node"].get<int>();
       });
       return a;
     };
-    return {{"source", one(src_)}, {"target", one(tgt_)}};
+    return {{"source", one(src_, gsrc_)}, {"target", one(tgt_, gtgt_)}};
   }
 
  private:
@@ -446,6 +566,29 @@ class Search {
     t.pairwise = fp_ * pw;
     t.orientation = fo_ * ori;
     return t;
+  }
+
+  /// Admissible bound of the cost still to come from the undecided source terminals: each
+  /// costs at least the cheaper of staying unmatched and its best free candidate, the latter
+  /// counting the relations to the pairs matched so far (later relations only add).
+  double rest_bound(size_t depth) const {
+    double lb = 0;
+    for (size_t d = depth; d < nfs_; ++d) {
+      double best = src_[d].unmatched_cost;
+      for (int j : cand_[d]) {  // ascending unary cost
+        const size_t jj = static_cast<size_t>(j);
+        double c = cu_[d][jj];
+        if (c >= best) break;
+        if (used_[jj]) continue;
+        for (const auto& m : matched_) {
+          c += fp_ * rho((gs_[d][m.first] - gt_[jj][m.second]) / o_.sigma_geodesic);
+          if (c >= best) break;
+        }
+        best = std::min(best, c);
+      }
+      lb += best;
+    }
+    return lb;
   }
 
   double target_bound(size_t depth) const {
@@ -471,7 +614,8 @@ class Search {
       return;
     }
     const double cost = terms.total();
-    const double bound = cost + lb_rest_[depth] + target_bound(depth);
+    double bound = cost + lb_rest_[depth] + target_bound(depth);
+    if (!electors_.empty()) bound = cost + rest_bound(depth) + target_bound(depth);
     if (!electors_.empty()) {
       if (static_cast<int>(electors_.size()) >= o_.electors && bound > electors_.back().cost + 1e-12)
         return;
@@ -480,8 +624,13 @@ class Search {
     if (depth == nfs_) {
       Elector e;
       e.terms = terms;
-      for (size_t j = 0; j < nft_; ++j)
+      std::vector<char> gt_hit(gextra_t_.size(), 0);
+      for (size_t j = 0; j < nft_; ++j) {
         if (!used_[j]) e.terms.unmatched += tgt_[j].unmatched_cost;
+        else gt_hit[static_cast<size_t>(gtgt_[j])] = 1;
+      }
+      for (size_t b = 0; b < gextra_t_.size(); ++b)
+        if (!gt_hit[b]) e.terms.unmatched += gextra_t_[b];
       e.cost = e.terms.total();
       e.assign = assign_;
       auto pos = std::lower_bound(electors_.begin(), electors_.end(), e, elector_less);
@@ -497,14 +646,21 @@ class Search {
       Terms t;
     };
     std::vector<Option> options;
+    const size_t g = static_cast<size_t>(gsrc_[depth]);
     for (int j : cand_[depth]) {
       if (used_[static_cast<size_t>(j)]) continue;
+      // Terminals of one limb map into one limb: toes of a foot go to toes of one foot.
+      const int gt = gtgt_[static_cast<size_t>(j)];
+      if (gpartner_s_[g] >= 0 && gpartner_s_[g] != gt) continue;
+      if (gpartner_t_[static_cast<size_t>(gt)] >= 0 && gpartner_t_[static_cast<size_t>(gt)] != static_cast<int>(g))
+        continue;
       Terms t = relations(depth, static_cast<size_t>(j), matched_);
       t.unary = cu_[depth][static_cast<size_t>(j)];
       options.push_back({t.total(), j, t});
     }
     Terms none;
     none.unmatched = src_[depth].unmatched_cost;
+    if (glast_s_[g] == depth && gmatched_s_[g] == 0) none.unmatched += gextra_s_[g];
     options.push_back({none.total(), -1, none});
     std::stable_sort(options.begin(), options.end(),
                      [](const Option& a, const Option& b) { return a.inc < b.inc; });
@@ -518,11 +674,22 @@ class Search {
       if (op.j >= 0) {
         used_[static_cast<size_t>(op.j)] = 1;
         matched_.push_back({depth, static_cast<size_t>(op.j)});
+        ++gmatched_s_[g];
+      }
+      const int saved_s = gpartner_s_[g];
+      const size_t gt = op.j >= 0 ? static_cast<size_t>(gtgt_[static_cast<size_t>(op.j)]) : 0;
+      const int saved_t = op.j >= 0 ? gpartner_t_[gt] : -1;
+      if (op.j >= 0) {
+        gpartner_s_[g] = static_cast<int>(gt);
+        gpartner_t_[gt] = static_cast<int>(g);
       }
       dfs(depth + 1, next);
       if (op.j >= 0) {
+        gpartner_s_[g] = saved_s;
+        gpartner_t_[gt] = saved_t;
         used_[static_cast<size_t>(op.j)] = 0;
         matched_.pop_back();
+        --gmatched_s_[g];
       }
       assign_[depth] = -1;
       if (aborted_) return;
@@ -541,6 +708,11 @@ class Search {
   std::vector<std::vector<double>> gs_, gt_, cu_;
   std::unique_ptr<OrientationTable> os_, ot_;
   std::vector<std::vector<int>> cand_;
+  std::vector<int> gsrc_, gtgt_;  ///< limb group of each free terminal
+  std::vector<double> gextra_s_, gextra_t_;  ///< extra cost of a wholly unmatched limb group
+  std::vector<size_t> glast_s_;              ///< last search position of each source group
+  std::vector<int> gmatched_s_;              ///< DFS: matched members per source group
+  std::vector<int> gpartner_s_, gpartner_t_; ///< DFS: the group each group is matched into
   std::vector<double> lb_rest_;
   std::vector<int> tsorted_;
   // DFS state.
