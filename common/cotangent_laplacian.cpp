@@ -96,7 +96,8 @@ Eigen::VectorXd mixed_voronoi_areas(const Eigen::MatrixXd& V, const Eigen::Matri
       const int j = (k + 1) % 3, l = (k + 2) % 3;
       const double cot_l = clamped_cot(p[k] - p[l], p[j] - p[l], raw);
       const double cot_j = clamped_cot(p[k] - p[j], p[l] - p[j], raw);
-      A[idx[k]] += ((p[j] - p[k]).squaredNorm() * cot_l + (p[l] - p[k]).squaredNorm() * cot_j) / 8.0;
+      A[idx[k]] +=
+          ((p[j] - p[k]).squaredNorm() * cot_l + (p[l] - p[k]).squaredNorm() * cot_j) / 8.0;
     }
   }
   return A;

@@ -24,8 +24,9 @@ Eigen::MatrixXd cotangent_angles(const Eigen::MatrixXd& V, const Eigen::MatrixXi
 /// L  #V by #V symmetric: L(i, j) = (cot a_ij + cot b_ij) / 2 for every edge (i, j),
 /// L(i, i) = -sum_j L(i, j) (negative semi-definite with min_cot >= 0). Rows of isolated
 /// vertices are empty. Throws AlgorithmError on non-finite input.
-Eigen::SparseMatrix<double> cotangent_laplacian(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
-                                                const CotangentOptions& options = CotangentOptions());
+Eigen::SparseMatrix<double> cotangent_laplacian(
+    const Eigen::MatrixXd& V, const Eigen::MatrixXi& F,
+    const CotangentOptions& options = CotangentOptions());
 
 /// A  #V: mixed Voronoi area per vertex (Meyer et al. 2003): the Voronoi region inside
 /// non-obtuse triangles, half / quarter of the triangle area at obtuse ones. Sums to the

@@ -14,13 +14,12 @@ json side_to_json(const PartSide& s) {
                      {"cut", b.cut},
                      {"open", b.open},
                      {"fill", b.open ? "none" : "fan"}});
-  return {{"nodes", s.nodes},
-          {"core_faces", s.core_faces},
-          {"faces", s.faces},
-          {"boundaries", loops}};
+  return {
+      {"nodes", s.nodes}, {"core_faces", s.core_faces}, {"faces", s.faces}, {"boundaries", loops}};
 }
 
-void check_ids(const std::vector<int>& ids, int n, const std::string& path, const std::string& what) {
+void check_ids(const std::vector<int>& ids, int n, const std::string& path,
+               const std::string& what) {
   for (int x : ids)
     if (x < 0 || x >= n)
       throw InvalidInputError(path, what + " has id " + std::to_string(x) + " out of range 0.." +
@@ -52,8 +51,8 @@ PartSide side_from_json(const json& j, const std::string& path, const std::strin
     s.boundaries.push_back(std::move(pb));
   }
   if (open != 1)
-    throw InvalidInputError(path, where + " must have exactly one open boundary loop, has " +
-                                      std::to_string(open));
+    throw InvalidInputError(
+        path, where + " must have exactly one open boundary loop, has " + std::to_string(open));
   return s;
 }
 
@@ -121,8 +120,8 @@ Segmentation segmentation_from_json(const json& doc, const std::string& path) {
       mp.target_vertex = m.value("target_vertex", -1);
       mp.origin = m.value("origin", "auto");
       mp.cut = m.value("cut", -1);
-      if (mp.source_vertex < 0 || mp.source_vertex >= seg.source_vertices ||
-          mp.target_vertex < 0 || mp.target_vertex >= seg.target_vertices)
+      if (mp.source_vertex < 0 || mp.source_vertex >= seg.source_vertices || mp.target_vertex < 0 ||
+          mp.target_vertex >= seg.target_vertices)
         throw InvalidInputError(path, where + " has a matching point out of range");
       p.matching_points.push_back(mp);
     }

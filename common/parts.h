@@ -16,7 +16,7 @@ struct PartBoundary {
   /// Mesh vertex ids in loop order, oriented so the part lies to the LEFT when walking the loop
   /// on the outward-oriented surface (i.e. the order of the part's boundary half-edges).
   std::vector<int> vertices;
-  int cut = -1;        ///< id of the cut this loop comes from
+  int cut = -1;  ///< id of the cut this loop comes from
   /// true: the loop that goes to the unit circle in the disk embedding (exactly one per side).
   /// false: closed for the embedding by a fan of triangles over one temporary vertex.
   bool open = false;
@@ -43,7 +43,7 @@ struct Part {
   PartSide source;
   PartSide target;
   std::vector<MatchingPoint> matching_points;  ///< 1 or 2, on the open loops
-  int open_cut = -1;  ///< the cut whose loops are open on both sides
+  int open_cut = -1;                           ///< the cut whose loops are open on both sides
 };
 
 /// Where a skeleton path was cut, on both skeletons.

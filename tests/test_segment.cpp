@@ -137,8 +137,8 @@ SkeletonSpec quadruped_spec(const SyntheticShape& q) {
   SkeletonSpec spec;
   const auto& b = q.bones;
   const Eigen::Vector3d hind(b[6].a.x(), 0, 0), front(b[4].a.x(), 0, 0);
-  spec.keys = {b[3].b, b[3].a, hind, front, b[1].a, b[1].b, b[2].b,
-               b[4].a, b[4].b, b[5].a, b[5].b, b[6].a, b[6].b, b[7].a, b[7].b};
+  spec.keys = {b[3].b, b[3].a, hind,   front,  b[1].a, b[1].b, b[2].b, b[4].a,
+               b[4].b, b[5].a, b[5].b, b[6].a, b[6].b, b[7].a, b[7].b};
   // Rotated / scaled copies: hind and front junctions follow the body axis through b[0].
   const Eigen::Vector3d axis0 = b[0].a, axis1 = b[0].b;
   auto on_axis = [&](const Eigen::Vector3d& hip) {
@@ -149,8 +149,7 @@ SkeletonSpec quadruped_spec(const SyntheticShape& q) {
   spec.keys[3] = on_axis(b[4].a);
   (void)hind;
   (void)front;
-  spec.chains = {{0, 1, 2},  {2, 3},     {3, 4, 5, 6}, {3, 7, 8},
-                 {3, 9, 10}, {2, 11, 12}, {2, 13, 14}};
+  spec.chains = {{0, 1, 2}, {2, 3}, {3, 4, 5, 6}, {3, 7, 8}, {3, 9, 10}, {2, 11, 12}, {2, 13, 14}};
   return spec;
 }
 
@@ -159,10 +158,18 @@ std::vector<std::vector<int>> quadruped_vertex_chains(const SyntheticShape& q) {
   std::vector<std::vector<int>> out(q.vertex_limb.size());
   for (size_t v = 0; v < q.vertex_limb.size(); ++v) {
     switch (q.vertex_limb[v]) {
-      case -1: out[v] = {0, 1, 2}; break;  // body: the spine (tail chain's body end included)
-      case 0: out[v] = {2}; break;
-      case 1: out[v] = {0}; break;
-      default: out[v] = {q.vertex_limb[v] + 1}; break;  // legs: chains 3..6
+      case -1:
+        out[v] = {0, 1, 2};
+        break;  // body: the spine (tail chain's body end included)
+      case 0:
+        out[v] = {2};
+        break;
+      case 1:
+        out[v] = {0};
+        break;
+      default:
+        out[v] = {q.vertex_limb[v] + 1};
+        break;  // legs: chains 3..6
     }
   }
   return out;
@@ -182,11 +189,37 @@ SkeletonMatch identity_match(const Skeleton& a, const Skeleton& b) {
   auto place = [](const Skeleton& s, int node) {
     for (const auto& br : s.branches)
       for (size_t i = 0; i < br.nodes.size(); ++i)
-        if (br.nodes[i] == node) return SkeletonPoint{br.id, br.arc[i], s.nodes[static_cast<size_t>(node)].position};
+        if (br.nodes[i] == node)
+          return SkeletonPoint{br.id, br.arc[i], s.nodes[static_cast<size_t>(node)].position};
     return SkeletonPoint{};
   };
-  for (size_t n = 0; n < a.nodes.size(); ++n) m.source_to_target.push_back(place(b, static_cast<int>(n)));
-  for (size_t n = 0; n < b.nodes.size(); ++n) m.target_to_source.push_back(place(a, static_cast<int>(n)));
+  for (size_t n = 0; n < a.nodes.size(); ++n)
+    m.source_to_target.push_back(place(b, static_cast<int>(n)));
+  for (size_t n = 0; n < b.nodes.size(); ++n)
+    m.target_to_source.push_back(place(a, static_cast<int>(n)));
+  return m;
+}
+
+// A torus around +Z: major radius R, minor radius r, nu x nv vertices, outward oriented.
+Mesh torus(double R, double r, int nu, int nv) {
+  Mesh m;
+  m.V.resize(nu * nv, 3);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
+      m.V.row(i * nv + j) << (R + r * std::cos(v)) * std::cos(u),
+          (R + r * std::cos(v)) * std::sin(u), r * std::sin(v);
+    }
+  m.F.resize(2 * nu * nv, 3);
+  int f = 0;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const int a = i * nv + j, b = ((i + 1) % nu) * nv + j, c = ((i + 1) % nu) * nv + (j + 1) % nv,
+                d = i * nv + (j + 1) % nv;
+      m.F.row(f++) << a, b, c;
+      m.F.row(f++) << a, c, d;
+    }
+  if (signed_volume(m) < 0) m.F.col(1).swap(m.F.col(2));
   return m;
 }
 
@@ -274,7 +307,8 @@ void expect_valid_segmentation(const Segmentation& seg, const Mesh& source, cons
       EXPECT_GE(p.matching_points.size(), 1u) << where << ": matching points";
       for (const auto& mp : p.matching_points) {
         const int v = side == 0 ? mp.source_vertex : mp.target_vertex;
-        EXPECT_TRUE(open_loop.count(v)) << where << ": matching point " << v << " not on the open loop";
+        EXPECT_TRUE(open_loop.count(v))
+            << where << ": matching point " << v << " not on the open loop";
       }
     }
     int uncovered = 0;
@@ -295,8 +329,10 @@ void expect_valid_segmentation(const Segmentation& seg, const Mesh& source, cons
       int a_in_b = 0, b_in_a = 0;
       for (int f : a.core_faces) a_in_b += bin[static_cast<size_t>(f)];
       for (int f : b.core_faces) b_in_a += ain[static_cast<size_t>(f)];
-      EXPECT_GT(a_in_b, 0) << sname << ": part " << c.parts[1] << " does not grow across cut " << c.id;
-      EXPECT_GT(b_in_a, 0) << sname << ": part " << c.parts[0] << " does not grow across cut " << c.id;
+      EXPECT_GT(a_in_b, 0) << sname << ": part " << c.parts[1] << " does not grow across cut "
+                           << c.id;
+      EXPECT_GT(b_in_a, 0) << sname << ": part " << c.parts[0] << " does not grow across cut "
+                           << c.id;
     }
   }
 }
@@ -354,8 +390,8 @@ TEST(Segment, QuadrupedAndRigidCopy) {
   const TransformedShape moved = transform_shape(quadruped(), rigid(7));
   const Pair p = quadruped_with(moved.shape);
   Stopwatch clock;
-  const Segmentation seg = run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match,
-                                       nullptr);
+  const Segmentation seg =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr);
   log_info("quadruped (" + std::to_string(p.source.num_vertices()) + " vertices) segmented in " +
            std::to_string(clock.seconds()) + " s");
   EXPECT_EQ(seg.parts.size(), 8u) << "6 limbs + 2 hubs";
@@ -364,7 +400,8 @@ TEST(Segment, QuadrupedAndRigidCopy) {
   for (const Part& part : seg.parts) {
     EXPECT_EQ(part.source.faces, part.target.faces)
         << "part " << part.id << ": the rigid copy must get the same faces";
-    EXPECT_EQ(part.source.core_faces, part.target.core_faces) << "part " << part.id << ": core faces";
+    EXPECT_EQ(part.source.core_faces, part.target.core_faces)
+        << "part " << part.id << ": core faces";
     ASSERT_FALSE(part.matching_points.empty()) << "part " << part.id;
     for (const auto& mp : part.matching_points) {
       EXPECT_EQ(mp.source_vertex, mp.target_vertex)
@@ -402,8 +439,8 @@ TEST(Segment, PosedQuadrupedPartsAreTheSameRegions) {
   pose.tail_angle = -0.1;
   const SyntheticShape posed = pose_quadruped(quadruped(), QuadrupedOptions(), pose);
   const Pair p = quadruped_with(posed);
-  const Segmentation seg = run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match,
-                                       nullptr);
+  const Segmentation seg =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr);
   EXPECT_EQ(seg.parts.size(), 8u) << "parts";
   expect_valid_segmentation(seg, p.source, p.target, "quadruped/posed");
   // Same connectivity: vertex i <-> vertex i, face f <-> face f.
@@ -412,17 +449,17 @@ TEST(Segment, PosedQuadrupedPartsAreTheSameRegions) {
     std::set_intersection(part.source.core_faces.begin(), part.source.core_faces.end(),
                           part.target.core_faces.begin(), part.target.core_faces.end(),
                           std::back_inserter(both));
-    const double agree = static_cast<double>(both.size()) /
-                         std::max<size_t>(1, std::max(part.source.core_faces.size(),
-                                                      part.target.core_faces.size()));
+    const double agree =
+        static_cast<double>(both.size()) /
+        std::max<size_t>(1, std::max(part.source.core_faces.size(), part.target.core_faces.size()));
     EXPECT_GT(agree, 0.85) << "part " << part.id << ": core faces agree only " << agree;
     // Matching points near each other on the rest shape.
     for (const auto& mp : part.matching_points) {
       const Eigen::Vector3d a = p.source.V.row(mp.source_vertex).transpose();
       const Eigen::Vector3d b = p.source.V.row(mp.target_vertex).transpose();
-      EXPECT_LT((a - b).norm(), 0.15) << "part " << part.id << ": matching points "
-                                      << mp.source_vertex << " and " << mp.target_vertex
-                                      << " are far apart on the rest shape";
+      EXPECT_LT((a - b).norm(), 0.15)
+          << "part " << part.id << ": matching points " << mp.source_vertex << " and "
+          << mp.target_vertex << " are far apart on the rest shape";
     }
   }
 }
@@ -432,11 +469,18 @@ TEST(Segment, CapsuleGivesTwoDisks) {
   SkeletonSpec spec;
   spec.keys = {c.tips[0], Eigen::Vector3d::Zero(), c.tips[1]};
   spec.chains = {{0, 1, 2}};
-  const Skeleton s = build_skeleton(c.mesh, spec, std::vector<std::vector<int>>(c.mesh.V.rows(), {0}));
+  const Skeleton s =
+      build_skeleton(c.mesh, spec, std::vector<std::vector<int>>(c.mesh.V.rows(), {0}));
   const TransformedShape moved = transform_shape(c, rigid(3));
-  const Skeleton t = build_skeleton(moved.shape.mesh,
-                                    SkeletonSpec{{moved.shape.tips[0], rigid(3).scale * rigid(3).rotation * Eigen::Vector3d::Zero() + rigid(3).translation, moved.shape.tips[1]}, {{0, 1, 2}}, 8},
-                                    std::vector<std::vector<int>>(c.mesh.V.rows(), {0}));
+  const Skeleton t = build_skeleton(
+      moved.shape.mesh,
+      SkeletonSpec{
+          {moved.shape.tips[0],
+           rigid(3).scale * rigid(3).rotation * Eigen::Vector3d::Zero() + rigid(3).translation,
+           moved.shape.tips[1]},
+          {{0, 1, 2}},
+          8},
+      std::vector<std::vector<int>>(c.mesh.V.rows(), {0}));
   const Segmentation seg =
       run_segment(SegmentOptions(), c.mesh, moved.shape.mesh, s, t, identity_match(s, t), nullptr);
   ASSERT_EQ(seg.parts.size(), 2u) << "a capsule is cut once";
@@ -461,10 +505,12 @@ TEST(Segment, Deterministic) {
 TEST(Segment, JsonRoundTrip) {
   const TransformedShape moved = transform_shape(quadruped(), rigid(5));
   const Pair p = quadruped_with(moved.shape);
-  const Segmentation seg = run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr);
+  const Segmentation seg =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr);
   const json doc = segmentation_to_json(seg);
   const Segmentation back = segmentation_from_json(doc, "parts.json");
-  EXPECT_EQ(format_json(segmentation_to_json(back)), format_json(doc)) << "round trip changes the document";
+  EXPECT_EQ(format_json(segmentation_to_json(back)), format_json(doc))
+      << "round trip changes the document";
 }
 
 TEST(Segment, CutPositionMovesTheCut) {
@@ -488,7 +534,8 @@ TEST(Segment, CutPositionMovesTheCut) {
 TEST(Segment, UserMatchingPointsOverride) {
   const TransformedShape moved = transform_shape(quadruped(), rigid(5));
   const Pair p = quadruped_with(moved.shape);
-  const Segmentation seg = run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr);
+  const Segmentation seg =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr);
   const Part& part = seg.parts[2];
   const PartBoundary* open = nullptr;
   for (const auto& b : part.source.boundaries)
@@ -497,10 +544,12 @@ TEST(Segment, UserMatchingPointsOverride) {
   const int sv = open->vertices[open->vertices.size() / 2];
   // Target given as a point near the same vertex (on the copy), source as a vertex id.
   const Eigen::Vector3d tp = moved.shape.mesh.V.row(sv).transpose();
-  const json doc = {{"points", {{{"part", 2}, {"source_vertex", sv},
-                                 {"target_point", {tp.x(), tp.y(), tp.z()}}}}}};
+  const json doc = {
+      {"points",
+       {{{"part", 2}, {"source_vertex", sv}, {"target_point", {tp.x(), tp.y(), tp.z()}}}}}};
   const UserMatchingPoints user = user_matching_points_from_json(doc, "mp.json");
-  const Segmentation with = run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, &user);
+  const Segmentation with =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, &user);
   ASSERT_EQ(with.parts[2].matching_points.size(), 1u) << "user points replace the automatic ones";
   EXPECT_EQ(with.parts[2].matching_points[0].origin, "user") << "origin";
   EXPECT_EQ(with.parts[2].matching_points[0].source_vertex, sv) << "source vertex kept";
@@ -520,16 +569,18 @@ TEST(Segment, UserMatchingPointFileErrors) {
   EXPECT_THROW(user_matching_points_from_json({{"points", {{{"source_vertex", 1}}}}}, "mp.json"),
                InvalidInputError)
       << "missing part";
-  EXPECT_THROW(user_matching_points_from_json(
-                   {{"points", {{{"part", 0}, {"source_vertex", 1}, {"source_point", {0, 0, 0}},
-                                 {"target_vertex", 2}}}}},
-                   "mp.json"),
+  EXPECT_THROW(user_matching_points_from_json({{"points",
+                                                {{{"part", 0},
+                                                  {"source_vertex", 1},
+                                                  {"source_point", {0, 0, 0}},
+                                                  {"target_vertex", 2}}}}},
+                                              "mp.json"),
                InvalidInputError)
       << "both vertex and point";
-  EXPECT_THROW(user_matching_points_from_json(
-                   {{"points", {{{"part", 0}, {"source_vertex", 1}, {"target_point", {0, 0}}}}}},
-                   "mp.json"),
-               InvalidInputError)
+  EXPECT_THROW(
+      user_matching_points_from_json(
+          {{"points", {{{"part", 0}, {"source_vertex", 1}, {"target_point", {0, 0}}}}}}, "mp.json"),
+      InvalidInputError)
       << "short point";
   try {
     user_matching_points_from_json({{"points", {{{"part", 0}}}}}, "mp.json");
@@ -571,9 +622,9 @@ TEST(SegmentCli, RunsAndChecksInputs) {
                              " --source-skel " + dir + "/s.skel.json --target-skel " + dir +
                              "/t.skel.json --match " + dir + "/match.json";
   std::string out;
-  ASSERT_EQ(xparam::testing::run_command(common + " --out " + dir + "/parts.json --source-ply " + dir +
-                                     "/s.ply --target-ply " + dir + "/t.ply",
-                                 &out),
+  ASSERT_EQ(xparam::testing::run_command(common + " --out " + dir + "/parts.json --source-ply " +
+                                             dir + "/s.ply --target-ply " + dir + "/t.ply",
+                                         &out),
             0)
       << out;
   const json doc = read_json_document(dir + "/parts.json", "parts", kPartsSchemaMajor);
@@ -596,19 +647,138 @@ TEST(SegmentCli, RunsAndChecksInputs) {
   EXPECT_EQ(xparam::testing::run_command(wrong, &out), 3) << out;
   EXPECT_NE(out.find("wrong.skel.json"), std::string::npos) << "message names the file: " << out;
   // A match made from other skeletons: exit 3.
-  match["provenance"] = {{"inputs", {{{"role", "source_skeleton"}, {"path", "x"}, {"sha256", std::string(64, '0')}}}}};
+  match["provenance"] = {
+      {"inputs", {{{"role", "source_skeleton"}, {"path", "x"}, {"sha256", std::string(64, '0')}}}}};
   write_json_document(dir + "/match2.json", match);
-  EXPECT_EQ(xparam::testing::run_command(common.substr(0, common.find(" --match")) + " --match " + dir +
-                                     "/match2.json --out " + dir + "/y.json",
-                                 &out),
+  EXPECT_EQ(xparam::testing::run_command(common.substr(0, common.find(" --match")) + " --match " +
+                                             dir + "/match2.json --out " + dir + "/y.json",
+                                         &out),
             3)
       << out;
   EXPECT_NE(out.find("match2.json"), std::string::npos) << "message names the match: " << out;
   // A user matching-point file with a bad part: exit 3.
-  xparam::testing::write_text(dir, "mp.json", R"({"points": [{"part": 40, "source_vertex": 0, "target_vertex": 0}]})");
-  EXPECT_EQ(xparam::testing::run_command(common + " --matching-points " + dir + "/mp.json --out " + dir +
-                                     "/z.json",
-                                 &out),
+  xparam::testing::write_text(
+      dir, "mp.json", R"({"points": [{"part": 40, "source_vertex": 0, "target_vertex": 0}]})");
+  EXPECT_EQ(xparam::testing::run_command(
+                common + " --matching-points " + dir + "/mp.json --out " + dir + "/z.json", &out),
             3)
       << out;
+}
+
+TEST(Segment, TorusWithACycleSkeletonGivesTwoAnnuli) {
+  const Mesh m = torus(1.0, 0.35, 64, 24);
+  SkeletonSpec spec;
+  const int n = 24;
+  for (int k = 0; k < n; ++k)
+    spec.keys.push_back(Eigen::Vector3d(std::cos(2 * M_PI * k / n), std::sin(2 * M_PI * k / n), 0));
+  std::vector<int> chain;
+  for (int k = 0; k < n; ++k) chain.push_back(k);
+  chain.push_back(0);
+  spec.chains = {chain};
+  spec.subdivisions = 1;
+  const std::vector<std::vector<int>> all(static_cast<size_t>(m.num_vertices()), {0});
+  const Skeleton s = build_skeleton(m, spec, all);
+  ASSERT_EQ(s.branches.size(), 1u) << "one cycle branch";
+  ASSERT_TRUE(s.terminals.empty()) << "no terminals";
+  Mesh moved = m;
+  const Eigen::Matrix3d R = random_rotation(9);
+  for (int i = 0; i < moved.num_vertices(); ++i)
+    moved.V.row(i) = (R * m.V.row(i).transpose()).transpose();
+  SkeletonSpec spec_t = spec;
+  for (auto& k : spec_t.keys) k = R * k;
+  const Skeleton t = build_skeleton(moved, spec_t, all);
+  const Segmentation seg =
+      run_segment(SegmentOptions(), m, moved, s, t, identity_match(s, t), nullptr);
+  ASSERT_EQ(seg.parts.size(), 2u) << "a cycle is cut twice";
+  expect_valid_segmentation(seg, m, moved, "torus");
+  for (const Part& part : seg.parts) {
+    EXPECT_EQ(part.source.boundaries.size(), 2u) << "part " << part.id << ": an annulus";
+    for (const auto& mp : part.matching_points)
+      EXPECT_EQ(mp.source_vertex, mp.target_vertex) << "part " << part.id << ": rotated copy";
+  }
+}
+
+TEST(Segment, PartWithAHandleIsRefused) {
+  // A straight skeleton through a torus cut near one end: the large part keeps the hole.
+  const Mesh m = torus(1.0, 0.35, 64, 24);
+  SkeletonSpec spec;
+  spec.keys = {Eigen::Vector3d(-1.3, 0, 0), Eigen::Vector3d(1.3, 0, 0)};
+  spec.chains = {{0, 1}};
+  spec.subdivisions = 26;
+  const std::vector<std::vector<int>> all(static_cast<size_t>(m.num_vertices()), {0});
+  const Skeleton s = build_skeleton(m, spec, all);
+  SegmentOptions o;
+  o.cut_position = 0.15;
+  try {
+    run_segment(o, m, m, s, s, identity_match(s, s), nullptr);
+    ADD_FAILURE() << "a part with a handle was accepted";
+  } catch (const AlgorithmError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("genus 1"), std::string::npos) << "message names the genus: " << msg;
+    EXPECT_NE(msg.find("part "), std::string::npos) << "message names the part: " << msg;
+  }
+}
+
+TEST(Segment, UnmatchedLimbIsFiltered) {
+  const TransformedShape moved = transform_shape(quadruped(), rigid(5));
+  Pair p = quadruped_with(moved.shape);
+  // Forget the match of the front-left foot (limb 2).
+  int foot = -1;
+  double best = 1e300;
+  for (int v : p.ss.terminals) {
+    const double d = (p.ss.nodes[static_cast<size_t>(v)].position - quadruped().tips[2]).norm();
+    if (d < best) {
+      best = d;
+      foot = v;
+    }
+  }
+  p.match.pairs.erase(std::remove_if(p.match.pairs.begin(), p.match.pairs.end(),
+                                     [&](const FeaturePair& f) { return f.source == foot; }),
+                      p.match.pairs.end());
+  SegmentReport report;
+  const Segmentation seg =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr, &report);
+  EXPECT_EQ(seg.parts.size(), 7u) << "the unmatched leg stays in its hub";
+  ASSERT_EQ(report.filtered_tips.size(), 1u) << "one terminal path filtered";
+  EXPECT_EQ(report.filtered_tips[0], foot) << "the unmatched foot";
+  expect_valid_segmentation(seg, p.source, p.target, "quadruped without one foot pair");
+  // The unmatched leg's vertices are in the same part on both sides.
+  const auto& limb = quadruped().vertex_limb;
+  std::map<int, int> where_s, where_t;
+  for (const Part& part : seg.parts) {
+    for (int f : part.source.core_faces)
+      if (limb[static_cast<size_t>(p.source.F(f, 0))] == 2) ++where_s[part.id];
+    for (int f : part.target.core_faces)
+      if (limb[static_cast<size_t>(p.target.F(f, 0))] == 2) ++where_t[part.id];
+  }
+  EXPECT_EQ(where_s, where_t) << "the leg's faces per part differ between the sides";
+}
+
+TEST(Segment, InconsistentCutTransferIsDropped) {
+  const TransformedShape moved = transform_shape(quadruped(), rigid(5));
+  Pair p = quadruped_with(moved.shape);
+  // Map the front-left leg's nodes onto the front-right leg: both cuts land on one target leg.
+  auto leg_branch = [&](const Skeleton& s, int limb) {
+    for (const auto& b : s.branches)
+      for (int n : {b.nodes.front(), b.nodes.back()})
+        if ((s.nodes[static_cast<size_t>(n)].position - quadruped().tips[static_cast<size_t>(limb)])
+                .norm() < 1e-9)
+          return b.id;
+    return -1;
+  };
+  const int bl = leg_branch(p.ss, 2), br = leg_branch(p.ss, 3);
+  ASSERT_GE(bl, 0) << "front-left leg branch";
+  ASSERT_GE(br, 0) << "front-right leg branch";
+  const auto& left = p.ss.branches[static_cast<size_t>(bl)];
+  const auto& right = p.ts.branches[static_cast<size_t>(br)];
+  ASSERT_EQ(left.nodes.size(), right.nodes.size()) << "legs sampled alike";
+  for (size_t i = 1; i + 1 < left.nodes.size(); ++i)
+    p.match.source_to_target[static_cast<size_t>(left.nodes[i])] = {br, right.arc[i],
+                                                                    Eigen::Vector3d::Zero()};
+  SegmentReport report;
+  const Segmentation seg =
+      run_segment(SegmentOptions(), p.source, p.target, p.ss, p.ts, p.match, nullptr, &report);
+  EXPECT_FALSE(report.dropped_cuts.empty()) << "the inconsistent cut is dropped";
+  EXPECT_LT(seg.parts.size(), 8u) << "fewer parts";
+  expect_valid_segmentation(seg, p.source, p.target, "quadruped with a bad map");
 }

@@ -234,11 +234,10 @@ TEST(Skeletonize, CapsuleIsOnePathWithTwoTerminals) {
         << "capsule: no terminal near tip " << shape.tip_names[l];
   // The coordinate runs along the axis: t increases monotonically with x (up to the caps).
   const SkeletonBranch& b = s.branches[0];
-  const double sign =
-      s.nodes[static_cast<size_t>(b.nodes.back())].position.x() >
-              s.nodes[static_cast<size_t>(b.nodes.front())].position.x()
-          ? 1.0
-          : -1.0;
+  const double sign = s.nodes[static_cast<size_t>(b.nodes.back())].position.x() >
+                              s.nodes[static_cast<size_t>(b.nodes.front())].position.x()
+                          ? 1.0
+                          : -1.0;
   double worst = 0;
   for (int i = 0; i < shape.mesh.num_vertices(); ++i) {
     const double x = shape.mesh.V(i, 0);
@@ -435,9 +434,9 @@ TEST(SkeletonizeCli, UnknownMethodIsAUsageError) {
   const std::string dir = temp_dir("skel-method");
   const std::string mesh = write_text(dir, "capsule.off", off_text(capsule().mesh));
   std::string log;
-  const int rc = run_command(stage_binary("skeletonize") + " --mesh " + mesh + " --out " + dir +
-                                 "/o.json --method bogus",
-                             &log);
+  const int rc = run_command(
+      stage_binary("skeletonize") + " --mesh " + mesh + " --out " + dir + "/o.json --method bogus",
+      &log);
   EXPECT_EQ(rc, 2) << "unknown method: expected exit code 2, log: " << log;
   EXPECT_FALSE(std::filesystem::exists(dir + "/o.json")) << "output written for a usage error";
 }
@@ -469,8 +468,8 @@ TEST(Skeletonize, DISABLED_QualityReport) {
       if (winding_number(lm.mesh, n.position) < 0.5) ++outside;
     std::cout << std::filesystem::path(p).filename().string() << ": V " << lm.mesh.num_vertices()
               << ", terminals " << s.terminals.size() << ", junctions " << s.junctions.size()
-              << ", nodes " << s.nodes.size() << ", branches " << s.branches.size()
-              << ", outside " << outside << ", cpu " << cpu << " s\n";
+              << ", nodes " << s.nodes.size() << ", branches " << s.branches.size() << ", outside "
+              << outside << ", cpu " << cpu << " s\n";
     check_invariants(lm.mesh, s, p, false);
   }
 }

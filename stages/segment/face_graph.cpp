@@ -31,8 +31,8 @@ FaceGraph build_face_graph(const Mesh& mesh) {
     while (j < he.size() && std::get<0>(he[j]) == std::get<0>(he[i]) &&
            std::get<1>(he[j]) == std::get<1>(he[i]))
       ++j;
-    const std::string edge = "(" + std::to_string(std::get<0>(he[i])) + ", " +
-                             std::to_string(std::get<1>(he[i])) + ")";
+    const std::string edge =
+        "(" + std::to_string(std::get<0>(he[i])) + ", " + std::to_string(std::get<1>(he[i])) + ")";
     if (j - i > 2)
       throw AlgorithmError("build_face_graph: edge " + edge + " is shared by more than two faces");
     if (j - i == 2) {

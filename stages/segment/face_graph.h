@@ -49,9 +49,9 @@ std::vector<std::vector<int>> boundary_loops(const Mesh& mesh, const FaceGraph& 
 struct FaceSetTopology {
   int faces = 0, edges = 0, vertices = 0;
   int components = 0;
-  int boundaries = 0;      ///< boundary loops
-  int euler = 0;           ///< V - E + F
-  int genus = 0;           ///< (2 * components - euler - boundaries) / 2
+  int boundaries = 0;            ///< boundary loops
+  int euler = 0;                 ///< V - E + F
+  int genus = 0;                 ///< (2 * components - euler - boundaries) / 2
   int nonmanifold_vertices = 0;  ///< vertices where the set's faces form several fans
 };
 FaceSetTopology face_set_topology(const Mesh& mesh, const FaceGraph& g,

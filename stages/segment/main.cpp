@@ -40,8 +40,7 @@ SkeletonInput read_skeleton(const std::string& path, const LoadedMesh& mesh,
     throw InvalidInputError(path, "was computed on a mesh with " +
                                       std::to_string(in.skeleton.mesh_vertices) +
                                       " vertices, but " + mesh_flag + " " + mesh.path + " has " +
-                                      std::to_string(mesh.mesh.num_vertices()) +
-                                      " (after repair)");
+                                      std::to_string(mesh.mesh.num_vertices()) + " (after repair)");
   return in;
 }
 
@@ -72,40 +71,50 @@ int main(int argc, char** argv) {
   stage.add_output("--source-ply", source_ply,
                    "Source mesh coloured by part (PLY; overlap bands in a blend colour)", false);
   stage.add_output("--target-ply", target_ply, "Target mesh coloured by part (PLY)", false);
-  stage.add_param("--min-terminal-length", o.min_terminal_length,
-                  "Filter terminal skeleton paths shorter than this fraction of the skeleton "
-                  "extent D")
+  stage
+      .add_param("--min-terminal-length", o.min_terminal_length,
+                 "Filter terminal skeleton paths shorter than this fraction of the skeleton "
+                 "extent D")
       ->check(CLI::Range(0.0, 0.999));
-  stage.add_param("--min-terminal-share", o.min_terminal_share,
-                  "Filter terminal skeleton paths carrying less than this fraction of the vertices")
+  stage
+      .add_param("--min-terminal-share", o.min_terminal_share,
+                 "Filter terminal skeleton paths carrying less than this fraction of the vertices")
       ->check(CLI::Range(0.0, 0.999));
   stage.add_flag_param("--drop-unmatched,!--keep-unmatched", o.drop_unmatched,
                        "Filter source terminal paths whose tip has no matched target partner");
-  stage.add_param("--min-internal-length", o.min_internal_length,
-                  "Do not cut junction-to-junction paths shorter than this fraction of D")
+  stage
+      .add_param("--min-internal-length", o.min_internal_length,
+                 "Do not cut junction-to-junction paths shorter than this fraction of D")
       ->check(CLI::Range(0.0, 0.999));
-  stage.add_param("--cut-position", o.cut_position,
-                  "Where each main path is cut, as a fraction of its length from its inner end "
-                  "(0.5: the centre)")
+  stage
+      .add_param("--cut-position", o.cut_position,
+                 "Where each main path is cut, as a fraction of its length from its inner end "
+                 "(0.5: the centre)")
       ->check(CLI::Range(0.01, 0.99));
-  stage.add_param("--boundary-smoothing", o.boundary_smoothing,
-                  "Smoothing passes of the skeleton parameter before the cut level line is taken")
+  stage
+      .add_param("--boundary-smoothing", o.boundary_smoothing,
+                 "Smoothing passes of the skeleton parameter before the cut level line is taken")
       ->check(CLI::Range(0, 1000));
-  stage.add_param("--cut-snap", o.cut_snap,
-                  "Move each cut boundary to the shortest loop around the limb within this "
-                  "distance (relative to the loop's mean radius; 0: keep the level line)")
+  stage
+      .add_param("--cut-snap", o.cut_snap,
+                 "Move each cut boundary to the shortest loop around the limb within this "
+                 "distance (relative to the loop's mean radius; 0: keep the level line)")
       ->check(CLI::Range(0.0, 5.0));
-  stage.add_param("--overlap", o.overlap,
-                  "How far each part grows past a cut, relative to the cut loop's mean radius")
+  stage
+      .add_param("--overlap", o.overlap,
+                 "How far each part grows past a cut, relative to the cut loop's mean radius")
       ->check(CLI::Range(0.0, 5.0));
-  stage.add_param("--overlap-min-rings", o.overlap_min_rings,
-                  "Each part grows at least this many rings of faces past a cut")
+  stage
+      .add_param("--overlap-min-rings", o.overlap_min_rings,
+                 "Each part grows at least this many rings of faces past a cut")
       ->check(CLI::Range(1, 100));
-  stage.add_param("--min-part-faces", o.min_part_faces,
-                  "Parts with fewer core faces on either mesh are merged into a neighbour")
+  stage
+      .add_param("--min-part-faces", o.min_part_faces,
+                 "Parts with fewer core faces on either mesh are merged into a neighbour")
       ->check(CLI::Range(1, 1000000));
-  stage.add_param("--matching-points-per-loop", o.matching_points,
-                  "Automatic matching points per open loop (1 or 2)")
+  stage
+      .add_param("--matching-points-per-loop", o.matching_points,
+                 "Automatic matching points per open loop (1 or 2)")
       ->check(CLI::Range(1, 2));
 
   return stage.run(argc, argv, [&] {

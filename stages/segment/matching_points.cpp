@@ -12,8 +12,9 @@ Eigen::Vector3d perpendicular(const Eigen::Vector3d& d, const Eigen::Vector3d& n
 
 }  // namespace
 
-int loop_vertex_toward(const Mesh& mesh, const std::vector<int>& loop, const Eigen::Vector3d& centre,
-                       const Eigen::Vector3d& normal, const Eigen::Vector3d& direction) {
+int loop_vertex_toward(const Mesh& mesh, const std::vector<int>& loop,
+                       const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
+                       const Eigen::Vector3d& direction) {
   const Eigen::Vector3d n = normal.normalized();
   Eigen::Vector3d r = perpendicular(direction, n);
   if (r.norm() > 0) r.normalize();
@@ -31,7 +32,8 @@ int loop_vertex_toward(const Mesh& mesh, const std::vector<int>& loop, const Eig
   return best;
 }
 
-int nearest_loop_vertex(const Mesh& mesh, const std::vector<int>& loop, const Eigen::Vector3d& point) {
+int nearest_loop_vertex(const Mesh& mesh, const std::vector<int>& loop,
+                        const Eigen::Vector3d& point) {
   int best = -1;
   double bd = std::numeric_limits<double>::infinity();
   for (int v : loop) {

@@ -15,11 +15,13 @@ namespace xparam {
 /// The loop vertex whose direction from `centre`, projected into the plane with normal
 /// `normal`, makes the smallest angle with `direction` (also projected). Ties: earlier in the
 /// loop. Returns -1 for an empty loop.
-int loop_vertex_toward(const Mesh& mesh, const std::vector<int>& loop, const Eigen::Vector3d& centre,
-                       const Eigen::Vector3d& normal, const Eigen::Vector3d& direction);
+int loop_vertex_toward(const Mesh& mesh, const std::vector<int>& loop,
+                       const Eigen::Vector3d& centre, const Eigen::Vector3d& normal,
+                       const Eigen::Vector3d& direction);
 
 /// The loop vertex nearest (Euclidean) to `point`.
-int nearest_loop_vertex(const Mesh& mesh, const std::vector<int>& loop, const Eigen::Vector3d& point);
+int nearest_loop_vertex(const Mesh& mesh, const std::vector<int>& loop,
+                        const Eigen::Vector3d& point);
 
 /// Reference directions at a cut on both skeletons, each a unit vector orthogonal to its cut
 /// tangent; `feature` is the source feature node they point to (-1 if none was found and the

@@ -27,9 +27,9 @@ int face_with_half_edge(const Mesh& m, const FaceGraph& g, int a, int b) {
 // Dijkstra over the edges of faces labelled `label`, from `seeds`, up to distance `limit`.
 // Returns the distances of reached vertices (others +inf) in `dist` (which must be sized #V and
 // filled with +inf; entries touched are listed in `touched`).
-void band_dijkstra(const Mesh& m, const FaceGraph& g, const std::vector<int>& face_label,
-                   int label, const std::vector<int>& seeds, double limit,
-                   std::vector<double>& dist, std::vector<int>& touched) {
+void band_dijkstra(const Mesh& m, const FaceGraph& g, const std::vector<int>& face_label, int label,
+                   const std::vector<int>& seeds, double limit, std::vector<double>& dist,
+                   std::vector<int>& touched) {
   using Item = std::pair<double, int>;
   std::priority_queue<Item, std::vector<Item>, std::greater<Item>> q;
   for (int s : seeds) {
@@ -172,8 +172,8 @@ std::vector<int> label_vertices(const Mesh& mesh, const FaceGraph& g, const Skel
   }
   std::vector<int> label(static_cast<size_t>(nv));
   for (int v = 0; v < nv; ++v)
-    label[static_cast<size_t>(v)] =
-        pieces.piece(skeleton.vertex_coord[static_cast<size_t>(v)].branch, t[static_cast<size_t>(v)]);
+    label[static_cast<size_t>(v)] = pieces.piece(
+        skeleton.vertex_coord[static_cast<size_t>(v)].branch, t[static_cast<size_t>(v)]);
   return label;
 }
 
@@ -239,14 +239,14 @@ void clean_face_labels(const Mesh& mesh, const FaceGraph& g, std::vector<int>& f
     });
     if (!islands.empty()) {
       std::vector<std::vector<int>> members(comp_size.size());
-      for (int f = 0; f < nf; ++f) members[static_cast<size_t>(comp[static_cast<size_t>(f)])].push_back(f);
-      const std::vector<int> before = fl;  // votes from one snapshot: order independent
+      for (int f = 0; f < nf; ++f)
+        members[static_cast<size_t>(comp[static_cast<size_t>(f)])].push_back(f);
       for (int c : islands) {
         std::map<int, int> votes;
         const int own = comp_label[static_cast<size_t>(c)];
         for (int f : members[static_cast<size_t>(c)])
           for (int y : g.adj[static_cast<size_t>(f)])
-            if (y >= 0 && before[static_cast<size_t>(y)] != own) ++votes[before[static_cast<size_t>(y)]];
+            if (y >= 0 && fl[static_cast<size_t>(y)] != own) ++votes[fl[static_cast<size_t>(y)]];
         if (votes.empty()) continue;
         int nl = votes.begin()->first, nvote = votes.begin()->second;
         for (const auto& [l, n] : votes)
@@ -259,32 +259,44 @@ void clean_face_labels(const Mesh& mesh, const FaceGraph& g, std::vector<int>& f
         changed = true;
       }
     }
-    // 2. Teeth: a face whose two or three edge neighbours carry one other label takes it.
-    const std::vector<int> snapshot = fl;  // Jacobi: independent of the face order
+    // 2. Teeth: a face whose two or three edge neighbours carry one other label takes it. All
+    // are found on one snapshot and only those without a neighbouring tooth flip, so the result
+    // does not depend on the face order, and every flip shortens the label boundary by at least
+    // one edge (which bounds the number of rounds).
+    std::vector<int> tooth(static_cast<size_t>(nf), -1);
     for (int f = 0; f < nf; ++f) {
       const auto& a = g.adj[static_cast<size_t>(f)];
       int l[3];
       for (int k = 0; k < 3; ++k)
-        l[k] = a[static_cast<size_t>(k)] >= 0 ? snapshot[static_cast<size_t>(a[static_cast<size_t>(k)])] : -1;
-      const int own = snapshot[static_cast<size_t>(f)];
+        l[k] = a[static_cast<size_t>(k)] >= 0 ? fl[static_cast<size_t>(a[static_cast<size_t>(k)])]
+                                              : -1;
+      const int own = fl[static_cast<size_t>(f)];
       for (int k = 0; k < 3; ++k) {
         const int x = l[k];
-        if (x < 0 || x == own) continue;
-        if (x == l[(k + 1) % 3] || x == l[(k + 2) % 3]) {
-          fl[static_cast<size_t>(f)] = x;
-          ++stats.teeth;
-          changed = true;
+        if (x >= 0 && x != own && (x == l[(k + 1) % 3] || x == l[(k + 2) % 3])) {
+          tooth[static_cast<size_t>(f)] = x;
           break;
         }
       }
     }
+    for (int f = 0; f < nf; ++f) {
+      if (tooth[static_cast<size_t>(f)] < 0) continue;
+      bool alone = true;
+      for (int y : g.adj[static_cast<size_t>(f)])
+        alone = alone && (y < 0 || tooth[static_cast<size_t>(y)] < 0);
+      if (!alone) continue;
+      fl[static_cast<size_t>(f)] = tooth[static_cast<size_t>(f)];
+      ++stats.teeth;
+      changed = true;
+    }
+    stats.rounds = round + 1;
     if (!changed) break;
   }
   if (cleanup) *cleanup = stats;
 }
 
-bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vector<int>& fl,
-                                int a, int b, double band, const std::vector<char>* locked,
+bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vector<int>& fl, int a,
+                                int b, double band, const std::vector<char>* locked,
                                 double* loop_length, std::string* why) {
   const int nf = mesh.num_faces(), nv = mesh.num_vertices();
   auto fail = [&](const char* reason) {
@@ -351,7 +363,8 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
   auto side_edge = [&](int f, int label) {
     for (int k = 0; k < 3; ++k) {
       const int o = g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)];
-      if (o >= 0 && !in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == label) return k;
+      if (o >= 0 && !in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == label)
+        return k;
     }
     return -1;
   };
@@ -386,7 +399,8 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
   for (int f = arc_end; parent[static_cast<size_t>(f)] >= 0; f = parent[static_cast<size_t>(f)]) {
     const int pf = parent[static_cast<size_t>(f)];
     for (int k = 0; k < 3; ++k)
-      if (g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)] == pf) crossing.push_back(edge_key(f, k));
+      if (g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)] == pf)
+        crossing.push_back(edge_key(f, k));
     arc_start = pf;
   }
   crossing.push_back(edge_key(arc_start, side_edge(arc_start, a)));
@@ -408,7 +422,9 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     std::sort(edges.begin(), edges.end());
     edges.erase(std::unique(edges.begin(), edges.end()), edges.end());
     for (const auto& [u, w] : edges) {
-      const double len = (pos(mesh, global[static_cast<size_t>(u)]) - pos(mesh, global[static_cast<size_t>(w)])).norm();
+      const double len =
+          (pos(mesh, global[static_cast<size_t>(u)]) - pos(mesh, global[static_cast<size_t>(w)]))
+              .norm();
       const bool cross = std::binary_search(
           crossing.begin(), crossing.end(),
           std::make_pair(std::min(global[static_cast<size_t>(u)], global[static_cast<size_t>(w)]),
@@ -464,7 +480,8 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
   {
     std::vector<int> sorted = best_cycle;
     std::sort(sorted.begin(), sorted.end());
-    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) return fail("the shortest loop is not simple");  // not simple
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+      return fail("the shortest loop is not simple");  // not simple
   }
   std::vector<std::pair<int, int>> cycle_edges;
   for (size_t i = 0; i < best_cycle.size(); ++i) {
@@ -497,9 +514,11 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
     stack.pop_back();
     for (int k = 0; k < 3; ++k) {
       const int o = g.adj[static_cast<size_t>(f)][static_cast<size_t>(k)];
-      if (o < 0 || reached[static_cast<size_t>(o)] || ab[static_cast<size_t>(o)] != 0 || on_cycle(f, k))
+      if (o < 0 || reached[static_cast<size_t>(o)] || ab[static_cast<size_t>(o)] != 0 ||
+          on_cycle(f, k))
         continue;
-      if (!in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == b) return fail("the loop does not separate the parts");  // leaks
+      if (!in_band[static_cast<size_t>(o)] && fl[static_cast<size_t>(o)] == b)
+        return fail("the loop does not separate the parts");  // leaks
       reached[static_cast<size_t>(o)] = 1;
       stack.push_back(o);
     }
@@ -556,8 +575,10 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
   // Cuts of this part: (cut, neighbour).
   std::vector<std::pair<int, int>> my_cuts;
   for (size_t c = 0; c < cut_parts.size(); ++c) {
-    if (cut_parts[c][0] == part) my_cuts.push_back({static_cast<int>(c), cut_parts[c][1]});
-    else if (cut_parts[c][1] == part) my_cuts.push_back({static_cast<int>(c), cut_parts[c][0]});
+    if (cut_parts[c][0] == part)
+      my_cuts.push_back({static_cast<int>(c), cut_parts[c][1]});
+    else if (cut_parts[c][1] == part)
+      my_cuts.push_back({static_cast<int>(c), cut_parts[c][0]});
   }
 
   // Growing: into each neighbour across each cut.
@@ -566,7 +587,8 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
   for (const auto& [c, nb] : my_cuts) {
     const double w = options.band_width[static_cast<size_t>(c)];
     std::vector<int> touched, touched_other, touched_hop;
-    band_dijkstra(mesh, g, face_label, nb, seams[static_cast<size_t>(c)].vertices, w, dist, touched);
+    band_dijkstra(mesh, g, face_label, nb, seams[static_cast<size_t>(c)].vertices, w, dist,
+                  touched);
     band_rings(mesh, g, face_label, nb, seams[static_cast<size_t>(c)].vertices, options.min_rings,
                hop, touched_hop);
     // The neighbour's other cuts: do not grow past the middle between two of its seams.
@@ -584,13 +606,15 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
     for (int v : touched_hop) {
       for (int f : g.vertex_faces[static_cast<size_t>(v)]) {
         if (face_label[static_cast<size_t>(f)] != nb || in[static_cast<size_t>(f)]) continue;
-        if (ok(mesh.F(f, 0)) && ok(mesh.F(f, 1)) && ok(mesh.F(f, 2))) in[static_cast<size_t>(f)] = 1;
+        if (ok(mesh.F(f, 0)) && ok(mesh.F(f, 1)) && ok(mesh.F(f, 2)))
+          in[static_cast<size_t>(f)] = 1;
       }
     }
     for (int v : touched) {
       for (int f : g.vertex_faces[static_cast<size_t>(v)]) {
         if (face_label[static_cast<size_t>(f)] != nb || in[static_cast<size_t>(f)]) continue;
-        if (ok(mesh.F(f, 0)) && ok(mesh.F(f, 1)) && ok(mesh.F(f, 2))) in[static_cast<size_t>(f)] = 1;
+        if (ok(mesh.F(f, 0)) && ok(mesh.F(f, 1)) && ok(mesh.F(f, 2)))
+          in[static_cast<size_t>(f)] = 1;
       }
     }
     for (int v : touched) dist[static_cast<size_t>(v)] = kInf;
@@ -622,8 +646,10 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
       // 0: the part as grown so far, 1: the rest of this neighbour, 2: everything else.
       std::vector<int> tmp(static_cast<size_t>(nf), 2);
       for (int f = 0; f < nf; ++f) {
-        if (in[static_cast<size_t>(f)]) tmp[static_cast<size_t>(f)] = 0;
-        else if (face_label[static_cast<size_t>(f)] == nb) tmp[static_cast<size_t>(f)] = 1;
+        if (in[static_cast<size_t>(f)])
+          tmp[static_cast<size_t>(f)] = 0;
+        else if (face_label[static_cast<size_t>(f)] == nb)
+          tmp[static_cast<size_t>(f)] = 1;
       }
       const double w = options.band_width[static_cast<size_t>(c)];
       if (snap_seam_to_shortest_loop(mesh, g, tmp, 0, 1, options.snap * w, &locked)) {
@@ -645,14 +671,16 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
     // (a) Holes: complement components that are not the far side of a cut are filled.
     {
       std::vector<char> out(static_cast<size_t>(nf));
-      for (int f = 0; f < nf; ++f) out[static_cast<size_t>(f)] = static_cast<char>(!in[static_cast<size_t>(f)]);
+      for (int f = 0; f < nf; ++f)
+        out[static_cast<size_t>(f)] = static_cast<char>(!in[static_cast<size_t>(f)]);
       int ncomp = 0;
       const std::vector<int> comp = face_components(g, out, &ncomp);
       if (ncomp > 0) {
         std::vector<std::map<int, int>> count(static_cast<size_t>(ncomp));
         for (int f = 0; f < nf; ++f)
           if (comp[static_cast<size_t>(f)] >= 0)
-            ++count[static_cast<size_t>(comp[static_cast<size_t>(f)])][face_label[static_cast<size_t>(f)]];
+            ++count[static_cast<size_t>(comp[static_cast<size_t>(f)])]
+                   [face_label[static_cast<size_t>(f)]];
         std::vector<char> keep(static_cast<size_t>(ncomp), 0);
         for (int nb : neighbours) {
           int best = -1, best_n = 0;
@@ -712,7 +740,8 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
     const std::vector<char> snap2 = in;
     for (int v = 0; v < nv; ++v) {
       bool touches = false;
-      for (int f : g.vertex_faces[static_cast<size_t>(v)]) touches = touches || snap2[static_cast<size_t>(f)];
+      for (int f : g.vertex_faces[static_cast<size_t>(v)])
+        touches = touches || snap2[static_cast<size_t>(f)];
       if (!touches) continue;
       for (int f : fan_gaps(mesh, g, snap2, v))
         if (!in[static_cast<size_t>(f)]) {
@@ -770,8 +799,10 @@ PartRegion grow_part(const Mesh& mesh, const FaceGraph& g, const std::vector<int
   for (size_t a = 0; a < r.loops.size(); ++a)
     for (size_t b = a + 1; b < r.loops.size(); ++b)
       if (r.loop_cut[a] >= 0 && r.loop_cut[a] == r.loop_cut[b]) {
-        if (loop_votes[b] > loop_votes[a]) r.loop_cut[a] = -1;
-        else r.loop_cut[b] = -1;
+        if (loop_votes[b] > loop_votes[a])
+          r.loop_cut[a] = -1;
+        else
+          r.loop_cut[b] = -1;
       }
   return r;
 }

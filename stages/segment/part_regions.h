@@ -27,6 +27,7 @@ std::vector<int> label_vertices(const Mesh& mesh, const FaceGraph& g, const Skel
 struct LabelCleanup {
   int islands = 0;  ///< faces of non-largest components moved to a neighbouring label
   int teeth = 0;    ///< faces with two neighbours of one other label moved to it
+  int rounds = 0;   ///< cleanup rounds until nothing changed
 };
 
 /// Per face: the majority label of its vertices (three different: the smallest), then cleaned
@@ -60,7 +61,7 @@ bool snap_seam_to_shortest_loop(const Mesh& mesh, const FaceGraph& g, std::vecto
 struct CutSeam {
   std::vector<int> vertices;  ///< vertices incident to faces of both parts (ascending)
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  double radius = 0;          ///< mean distance of the seam vertices to their centroid
+  double radius = 0;  ///< mean distance of the seam vertices to their centroid
 };
 /// cut_parts[c]: the two part labels of cut c.
 std::vector<CutSeam> cut_seams(const Mesh& mesh, const FaceGraph& g,
@@ -81,11 +82,11 @@ struct GrowOptions {
 
 /// One part on one mesh.
 struct PartRegion {
-  std::vector<int> core_faces;  ///< ascending
-  std::vector<int> faces;       ///< core + band after refinement, ascending
-  std::vector<std::vector<int>> loops;  ///< boundary loops (see boundary_loops)
-  std::vector<int> loop_cut;            ///< per loop: the cut it belongs to, or -1
-  std::vector<double> loop_length;      ///< per loop: sum of edge lengths
+  std::vector<int> core_faces;                 ///< ascending
+  std::vector<int> faces;                      ///< core + band after refinement, ascending
+  std::vector<std::vector<int>> loops;         ///< boundary loops (see boundary_loops)
+  std::vector<int> loop_cut;                   ///< per loop: the cut it belongs to, or -1
+  std::vector<double> loop_length;             ///< per loop: sum of edge lengths
   std::vector<Eigen::Vector3d> loop_centroid;  ///< per loop: length-weighted centroid
   FaceSetTopology topology;
   int refine_iterations = 0;

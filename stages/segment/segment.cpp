@@ -1,8 +1,8 @@
 #include "stages/segment/segment.h"
 
 #include <algorithm>
-#include <ctime>
 #include <cmath>
+#include <ctime>
 #include <limits>
 #include <map>
 #include <set>
@@ -116,7 +116,8 @@ std::vector<int> identify_pieces(const SkeletonPieces& ps, const SkeletonPieces&
   };
   const auto is = incident(ps), it = incident(pt);
   // Votes: where each source piece's nodes land on the target, weighted by their vertices.
-  std::vector<std::vector<double>> votes(static_cast<size_t>(n), std::vector<double>(static_cast<size_t>(n), 0.0));
+  std::vector<std::vector<double>> votes(static_cast<size_t>(n),
+                                         std::vector<double>(static_cast<size_t>(n), 0.0));
   for (size_t v = 0; v < ss.nodes.size(); ++v) {
     const SkeletonPoint& img = match.source_to_target[v];
     if (img.branch < 0) continue;
@@ -153,8 +154,9 @@ std::vector<int> identify_pieces(const SkeletonPieces& ps, const SkeletonPieces&
   // Every cut must separate corresponding pieces.
   for (int c = 0; c < k; ++c) {
     std::array<int, 2> a = ps.cut_sides[static_cast<size_t>(c)];
-    std::array<int, 2> b = {target_to_source[static_cast<size_t>(pt.cut_sides[static_cast<size_t>(c)][0])],
-                            target_to_source[static_cast<size_t>(pt.cut_sides[static_cast<size_t>(c)][1])]};
+    std::array<int, 2> b = {
+        target_to_source[static_cast<size_t>(pt.cut_sides[static_cast<size_t>(c)][0])],
+        target_to_source[static_cast<size_t>(pt.cut_sides[static_cast<size_t>(c)][1])]};
     std::sort(a.begin(), a.end());
     std::sort(b.begin(), b.end());
     if (a != b) return {};
@@ -229,7 +231,8 @@ UserMatchingPoints user_matching_points_from_json(const json& doc, const std::st
   if (doc.contains("schema")) {
     const std::string tag = doc["schema"].is_string() ? doc["schema"].get<std::string>() : "";
     if (tag.rfind("xparam.matching_points/", 0) != 0)
-      throw InvalidInputError(path, "schema must be xparam.matching_points/1, found \"" + tag + "\"");
+      throw InvalidInputError(path,
+                              "schema must be xparam.matching_points/1, found \"" + tag + "\"");
     if (tag != "xparam.matching_points/1")
       throw InvalidInputError(path, "schema " + tag + " is newer than this tool understands");
   }
@@ -247,8 +250,8 @@ UserMatchingPoints user_matching_points_from_json(const json& doc, const std::st
       const std::string name = side == 0 ? "source" : "target";
       const bool has_v = p.contains(name + "_vertex"), has_p = p.contains(name + "_point");
       if (has_v == has_p)
-        throw InvalidInputError(path, where + " needs exactly one of \"" + name + "_vertex\" and \"" +
-                                          name + "_point\"");
+        throw InvalidInputError(path, where + " needs exactly one of \"" + name +
+                                          "_vertex\" and \"" + name + "_point\"");
       if (has_v) {
         const json& v = p[name + "_vertex"];
         if (!v.is_number_integer() || v.get<int>() < 0)
@@ -276,19 +279,22 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
   check_options(o);
   const std::string who = "run_segment";
   if (static_cast<int>(ss.vertex_coord.size()) != source.num_vertices())
-    throw InvalidInputError(who, "the source skeleton maps " + str(static_cast<int>(ss.vertex_coord.size())) +
-                                     " vertices but the source mesh has " + str(source.num_vertices()));
+    throw InvalidInputError(
+        who, "the source skeleton maps " + str(static_cast<int>(ss.vertex_coord.size())) +
+                 " vertices but the source mesh has " + str(source.num_vertices()));
   if (static_cast<int>(ts.vertex_coord.size()) != target.num_vertices())
-    throw InvalidInputError(who, "the target skeleton maps " + str(static_cast<int>(ts.vertex_coord.size())) +
-                                     " vertices but the target mesh has " + str(target.num_vertices()));
+    throw InvalidInputError(
+        who, "the target skeleton maps " + str(static_cast<int>(ts.vertex_coord.size())) +
+                 " vertices but the target mesh has " + str(target.num_vertices()));
   if (match.source_to_target.size() != ss.nodes.size())
-    throw InvalidInputError(who, "the match maps " + str(static_cast<int>(match.source_to_target.size())) +
+    throw InvalidInputError(who, "the match maps " +
+                                     str(static_cast<int>(match.source_to_target.size())) +
                                      " source nodes but the source skeleton has " +
                                      str(static_cast<int>(ss.nodes.size())));
   for (const auto& p : match.source_to_target)
     if (p.branch < 0 || p.branch >= static_cast<int>(ts.branches.size()))
-      throw InvalidInputError(who, "the match maps a source node to target branch " + str(p.branch) +
-                                       ", out of range");
+      throw InvalidInputError(
+          who, "the match maps a source node to target branch " + str(p.branch) + ", out of range");
   for (const auto& c : ss.vertex_coord)
     if (c.branch < 0 || c.branch >= static_cast<int>(ss.branches.size()))
       throw InvalidInputError(who, "a source vertex lies on a branch out of range");
@@ -315,8 +321,8 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
   const FilteredSkeleton ft =
       filter_skeleton(ts, o.min_terminal_length, o.min_terminal_share, nullptr);
   const std::vector<int> sdeg = ss.degrees();
-  const FilteredSkeleton fs = filter_skeleton(
-      ss, o.min_terminal_length, o.min_terminal_share, [&](int tip) {
+  const FilteredSkeleton fs =
+      filter_skeleton(ss, o.min_terminal_length, o.min_terminal_share, [&](int tip) {
         if (!o.drop_unmatched || sdeg[static_cast<size_t>(tip)] != 1) return false;
         auto it = partner.find(tip);
         return it == partner.end() || !ft.kept(it->second);
@@ -339,10 +345,15 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
     } else {
       if (!p.terminal && p.length < o.min_internal_length * ss.D) continue;
       int inner;
-      const int ds = fs.degree[static_cast<size_t>(p.start)], de = fs.degree[static_cast<size_t>(p.end)];
-      if (ds == 1 && de != 1) inner = p.end;
-      else if (de == 1 && ds != 1) inner = p.start;
-      else inner = ecc[static_cast<size_t>(p.end)] < ecc[static_cast<size_t>(p.start)] ? p.end : p.start;
+      const int ds = fs.degree[static_cast<size_t>(p.start)],
+                de = fs.degree[static_cast<size_t>(p.end)];
+      if (ds == 1 && de != 1)
+        inner = p.end;
+      else if (de == 1 && ds != 1)
+        inner = p.start;
+      else
+        inner =
+            ecc[static_cast<size_t>(p.end)] < ecc[static_cast<size_t>(p.start)] ? p.end : p.start;
       at = {inner == p.start ? o.cut_position * p.length : (1 - o.cut_position) * p.length};
     }
     for (double a : at) {
@@ -394,8 +405,10 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       std::vector<int> vt = label_vertices(target, gt, ts, pt, o.boundary_smoothing);
       for (int& l : vt) l = t2s[static_cast<size_t>(l)];
       fl_t = label_faces(target, gt, vt, pt.count, &cl_t);
-      log_verbose("segment: label cleanup moved " + str(cl_s.islands + cl_s.teeth) +
-                  " source and " + str(cl_t.islands + cl_t.teeth) + " target faces");
+      log_verbose("segment: label cleanup: source " + str(cl_s.islands) + " island and " +
+                  str(cl_s.teeth) + " tooth faces moved in " + str(cl_s.rounds) +
+                  " rounds, target " + str(cl_t.islands) + " and " + str(cl_t.teeth) + " in " +
+                  str(cl_t.rounds));
       phase("labels");
       if (o.cut_snap > 0) {
         // Snap every seam to the shortest loop around the cut axis nearby.
@@ -424,7 +437,8 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
         }
       }
       phase("seam snapping");
-      std::vector<int> count_s(static_cast<size_t>(ps.count), 0), count_t(static_cast<size_t>(ps.count), 0);
+      std::vector<int> count_s(static_cast<size_t>(ps.count), 0),
+          count_t(static_cast<size_t>(ps.count), 0);
       for (int l : fl_s) ++count_s[static_cast<size_t>(l)];
       for (int l : fl_t) ++count_t[static_cast<size_t>(l)];
       // Parts too small on either side, or cuts whose two parts do not touch.
@@ -446,8 +460,9 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
           if (cut_parts[c][0] == p || cut_parts[c][1] == p) {
             log_warning("segment: the part of source piece " + str(p) + " has " +
                         str(count_s[static_cast<size_t>(p)]) + " source and " +
-                        str(count_t[static_cast<size_t>(p)]) + " target faces; cut at source node " +
-                        str(cuts[c].point.node) + " dropped");
+                        str(count_t[static_cast<size_t>(p)]) +
+                        " target faces; cut at source node " + str(cuts[c].point.node) +
+                        " dropped");
             bad.push_back(static_cast<int>(c));
             break;
           }
@@ -455,7 +470,8 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       if (bad.empty()) break;
     } else {
       for (int c : bad)
-        log_warning("segment: the cut at source node " + str(cuts[static_cast<size_t>(c)].point.node) +
+        log_warning("segment: the cut at source node " +
+                    str(cuts[static_cast<size_t>(c)].point.node) +
                     " does not separate the target skeleton like the source one; dropped");
     }
     std::sort(bad.begin(), bad.end());
@@ -523,8 +539,9 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       if (r.topology.boundaries < 1)
         throw AlgorithmError(who + ": " + where + " has no boundary loop");
       if (r.topology.nonmanifold_vertices > 0)
-        log_warning("segment: " + where + " still touches itself at " +
-                    str(r.topology.nonmanifold_vertices) + " vertices");
+        throw AlgorithmError(who + ": " + where + " still touches itself at " +
+                             str(r.topology.nonmanifold_vertices) +
+                             " vertices after boundary refinement");
       if (!r.refine_converged)
         log_warning("segment: " + where + ": boundary refinement did not converge");
     }
@@ -552,7 +569,8 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
                                 a.loop_length.begin());
       open_b = static_cast<int>(std::max_element(b.loop_length.begin(), b.loop_length.end()) -
                                 b.loop_length.begin());
-      log_warning("segment: part " + str(p) + ": no cut has a boundary loop on both meshes; "
+      log_warning("segment: part " + str(p) +
+                  ": no cut has a boundary loop on both meshes; "
                   "opening the longest loop of each");
     }
     part.open_cut = open_cut;
@@ -577,9 +595,10 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
     const std::vector<int>& loop_b = b.loops[static_cast<size_t>(open_b)];
     const Eigen::Vector3d ca = a.loop_centroid[static_cast<size_t>(open_a)];
     const Eigen::Vector3d cb = b.loop_centroid[static_cast<size_t>(open_b)];
-    const int rc = open_cut >= 0 ? open_cut : (a.loop_cut[static_cast<size_t>(open_a)] >= 0
-                                                   ? a.loop_cut[static_cast<size_t>(open_a)]
-                                                   : 0);
+    const int rc = open_cut >= 0 ? open_cut
+                                 : (a.loop_cut[static_cast<size_t>(open_a)] >= 0
+                                        ? a.loop_cut[static_cast<size_t>(open_a)]
+                                        : 0);
     const CutPoint& cut_s = cs[static_cast<size_t>(rc)];
     const CutPoint& cut_t = ct[static_cast<size_t>(rc)];
     std::vector<std::pair<int, int>> candidates;
@@ -634,7 +653,8 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       bool dup = false;
       for (const auto& q : part.matching_points)
         dup = dup || q.source_vertex == mp.source_vertex || q.target_vertex == mp.target_vertex;
-      if (!dup && mp.source_vertex >= 0 && mp.target_vertex >= 0) part.matching_points.push_back(mp);
+      if (!dup && mp.source_vertex >= 0 && mp.target_vertex >= 0)
+        part.matching_points.push_back(mp);
     }
     seg.parts.push_back(std::move(part));
   }
@@ -646,8 +666,8 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       const UserMatchingPoint& u = user->points[i];
       const std::string where = "points[" + std::to_string(i) + "]";
       if (u.part >= nparts)
-        throw InvalidInputError(user->path, where + ": part " + str(u.part) + " out of range 0.." +
-                                                str(nparts - 1));
+        throw InvalidInputError(
+            user->path, where + ": part " + str(u.part) + " out of range 0.." + str(nparts - 1));
       const Part& part = seg.parts[static_cast<size_t>(u.part)];
       auto open_loop = [](const PartSide& s) -> const std::vector<int>& {
         for (const auto& b : s.boundaries)
@@ -669,15 +689,18 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
                                                     str(m.num_vertices() - 1));
           x = m.V.row(vid).transpose();
         }
-        const int snapped = nearest_loop_vertex(m, open_loop(side == 0 ? part.source : part.target), x);
+        const int snapped =
+            nearest_loop_vertex(m, open_loop(side == 0 ? part.source : part.target), x);
         (side == 0 ? mp.source_vertex : mp.target_vertex) = snapped;
         if (!has_point && snapped != vid)
-          log_info("segment: " + user->path + " " + where + ": " + (side == 0 ? "source" : "target") +
-                   " vertex " + str(vid) + " snapped to open-loop vertex " + str(snapped));
+          log_info("segment: " + user->path + " " + where + ": " +
+                   (side == 0 ? "source" : "target") + " vertex " + str(vid) +
+                   " snapped to open-loop vertex " + str(snapped));
       }
       by_part[u.part].push_back(mp);
       if (by_part[u.part].size() > 2)
-        throw InvalidInputError(user->path, "part " + str(u.part) + " has more than two matching points");
+        throw InvalidInputError(user->path,
+                                "part " + str(u.part) + " has more than two matching points");
     }
     for (auto& [p, mps] : by_part) seg.parts[static_cast<size_t>(p)].matching_points = mps;
   }

@@ -93,8 +93,8 @@ struct SegmentOptions {
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SegmentOptions, min_terminal_length, min_terminal_share,
                                    drop_unmatched, min_internal_length, cut_position,
-                                   boundary_smoothing, cut_snap, overlap, overlap_min_rings, min_part_faces,
-                                   matching_points)
+                                   boundary_smoothing, cut_snap, overlap, overlap_min_rings,
+                                   min_part_faces, matching_points)
 
 /// One user matching point: a part and, on each side, a vertex id or a 3D point. Either is
 /// snapped to the nearest vertex (Euclidean) of that part's open boundary loop.
@@ -123,9 +123,9 @@ UserMatchingPoints user_matching_points_from_json(const json& doc, const std::st
 
 /// What run_segment did, for the log and the provenance.
 struct SegmentReport {
-  std::vector<int> filtered_tips;   ///< source terminal nodes whose paths were filtered
+  std::vector<int> filtered_tips;  ///< source terminal nodes whose paths were filtered
   int main_paths = 0;
-  std::vector<int> dropped_cuts;    ///< source nodes of cuts dropped as inconsistent
+  std::vector<int> dropped_cuts;  ///< source nodes of cuts dropped as inconsistent
   int band_triangles_removed = 0;
   int fan_triangles_added = 0;
   json to_json() const;

@@ -111,7 +111,8 @@ FilteredSkeleton filter_skeleton(const Skeleton& s, double min_length, double mi
     ends[static_cast<size_t>(br.nodes.back())].push_back({b, 1});
   }
   std::vector<int> edeg(static_cast<size_t>(nn), 0);
-  for (int v = 0; v < nn; ++v) edeg[static_cast<size_t>(v)] = static_cast<int>(ends[static_cast<size_t>(v)].size());
+  for (int v = 0; v < nn; ++v)
+    edeg[static_cast<size_t>(v)] = static_cast<int>(ends[static_cast<size_t>(v)].size());
   std::vector<double> branch_vertices(static_cast<size_t>(nb), 0.0);
   for (const auto& c : s.vertex_coord)
     if (c.branch >= 0 && c.branch < nb) branch_vertices[static_cast<size_t>(c.branch)] += 1;
@@ -159,7 +160,8 @@ FilteredSkeleton filter_skeleton(const Skeleton& s, double min_length, double mi
       if (edeg[static_cast<size_t>(v)] > 0) ++kept_nodes;
     }
     for (int b = 0; b < nb; ++b)
-      if (out.branch_kept[static_cast<size_t>(b)] && s.branches[static_cast<size_t>(b)].nodes.size() >= 2) {
+      if (out.branch_kept[static_cast<size_t>(b)] &&
+          s.branches[static_cast<size_t>(b)].nodes.size() >= 2) {
         ++kept_branches;
         uf.unite(s.branches[static_cast<size_t>(b)].nodes.front(),
                  s.branches[static_cast<size_t>(b)].nodes.back());
@@ -275,7 +277,8 @@ CutPoint transfer_cut(const Skeleton& source, const Skeleton& target, const Skel
   int n0 = b.nodes.front(), n1 = b.nodes.front();
   double u = 0;
   if (b.nodes.size() >= 2) {
-    size_t i = static_cast<size_t>(std::upper_bound(b.arc.begin(), b.arc.end(), cut.t) - b.arc.begin());
+    size_t i =
+        static_cast<size_t>(std::upper_bound(b.arc.begin(), b.arc.end(), cut.t) - b.arc.begin());
     i = std::clamp<size_t>(i, 1, b.arc.size() - 1);
     n0 = b.nodes[i - 1];
     n1 = b.nodes[i];
@@ -378,8 +381,9 @@ std::vector<double> distances_from_point(const Skeleton& s, int branch, double t
     q.pop();
     if (du > d[static_cast<size_t>(u)]) continue;
     for (int v : adj[static_cast<size_t>(u)]) {
-      const double nd = du + (s.nodes[static_cast<size_t>(u)].position -
-                              s.nodes[static_cast<size_t>(v)].position).norm();
+      const double nd =
+          du + (s.nodes[static_cast<size_t>(u)].position - s.nodes[static_cast<size_t>(v)].position)
+                   .norm();
       if (nd < d[static_cast<size_t>(v)]) {
         d[static_cast<size_t>(v)] = nd;
         q.push({nd, v});

@@ -21,7 +21,7 @@ struct SkeletonPath {
   std::vector<double> offset;  ///< path arc length where each branch begins
   int start = -1, end = -1;    ///< feature nodes (equal for a loop)
   double length = 0;
-  bool terminal = false;       ///< one end has degree 1 in the filtered skeleton
+  bool terminal = false;  ///< one end has degree 1 in the filtered skeleton
 };
 
 struct FilteredSkeleton {
@@ -46,10 +46,10 @@ FilteredSkeleton filter_skeleton(const Skeleton& s, double min_length, double mi
 /// A cut point on a skeleton.
 struct CutPoint {
   int branch = -1;
-  double t = 0;                  ///< arc length along the branch
+  double t = 0;  ///< arc length along the branch
   Eigen::Vector3d point = Eigen::Vector3d::Zero();
   Eigen::Vector3d tangent = Eigen::Vector3d::UnitX();  ///< unit branch direction at t
-  int node = -1;                 ///< nearest node of the branch
+  int node = -1;                                       ///< nearest node of the branch
 };
 
 /// The point at path arc length `s` of `path` (clamped).
@@ -68,9 +68,9 @@ struct SkeletonPieces {
   int count = 0;
   /// Per branch: its cuts as (t, cut index), ascending.
   std::vector<std::vector<std::pair<double, int>>> branch_cuts;
-  std::vector<int> segment_base;    ///< per branch: index of its first segment
-  std::vector<int> segment_piece;   ///< per segment: its piece
-  std::vector<int> node_piece;      ///< per node
+  std::vector<int> segment_base;   ///< per branch: index of its first segment
+  std::vector<int> segment_piece;  ///< per segment: its piece
+  std::vector<int> node_piece;     ///< per node
   /// Per cut: the piece on its low-t side and on its high-t side.
   std::vector<std::array<int, 2>> cut_sides;
   /// The piece of point (branch, t): t beyond a cut (strictly) lies on its high side.

@@ -1,8 +1,6 @@
 #include "stages/skeletonize/finalize_skeleton.h"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -115,8 +113,8 @@ View make_view(const Graph& g) {
         if (static_cast<int>(i) < j)
           v.s.edges.push_back({v.from_graph[i], v.from_graph[static_cast<size_t>(j)]});
   for (size_t vi = 0; vi < g.vnode.size(); ++vi)
-    v.s.nodes[static_cast<size_t>(v.from_graph[static_cast<size_t>(g.vnode[vi])])].vertices.push_back(
-        static_cast<int>(vi));
+    v.s.nodes[static_cast<size_t>(v.from_graph[static_cast<size_t>(g.vnode[vi])])]
+        .vertices.push_back(static_cast<int>(vi));
   rebuild_skeleton_topology(v.s);
   return v;
 }
@@ -181,7 +179,8 @@ int limit_cycles(Graph& g, int genus) {
     if (g.alive[a])
       for (int b : g.adj[a])
         if (static_cast<int>(a) < b)
-          edges.push_back({(g.pos[a] - g.pos[static_cast<size_t>(b)]).norm(), static_cast<int>(a), b});
+          edges.push_back(
+              {(g.pos[a] - g.pos[static_cast<size_t>(b)]).norm(), static_cast<int>(a), b});
   const int alive = g.num_alive();
   const int cycles = static_cast<int>(edges.size()) - alive + 1;
   if (cycles <= genus) return 0;
@@ -191,7 +190,8 @@ int limit_cycles(Graph& g, int genus) {
   std::vector<int> uf(g.pos.size());
   std::iota(uf.begin(), uf.end(), 0);
   std::function<int(int)> find = [&](int x) {
-    while (uf[static_cast<size_t>(x)] != x) x = uf[static_cast<size_t>(x)] = uf[static_cast<size_t>(uf[static_cast<size_t>(x)])];
+    while (uf[static_cast<size_t>(x)] != x)
+      x = uf[static_cast<size_t>(x)] = uf[static_cast<size_t>(uf[static_cast<size_t>(x)])];
     return x;
   };
   std::vector<E> extra;
@@ -265,86 +265,82 @@ class Finalizer {
   }
   double surface_distance(const Vec3& p) const { return std::sqrt(bvh_.squared_distance(p)); }
 
-  // Centres every alive node (see FinalizeOptions::centre_nodes). Returns the number of nodes
-  // that needed the inward fallback.
-  int centre(Graph& g) const {
+  // Places every alive node (see FinalizeOptions::centring). Nodes outside the surface are
+  // moved inside: across the closest surface point to the middle of the chord behind it (the
+  // smallest move; the contracted curve can cut through thin concave parts), else to the
+  // centroid of their vertices, else just inside the closest surface point. Returns the number
+  // of nodes moved in; *failed receives those for which every candidate was outside.
+  int centre(Graph& g, int* failed) const {
     std::vector<Vec3> sum(g.pos.size(), Vec3::Zero());
     std::vector<double> w(g.pos.size(), 0.0);
     for (size_t v = 0; v < g.vnode.size(); ++v) {
       const double a = area_[static_cast<Eigen::Index>(v)];
-      sum[static_cast<size_t>(g.vnode[v])] += a * mesh_.V.row(static_cast<Eigen::Index>(v)).transpose();
+      sum[static_cast<size_t>(g.vnode[v])] +=
+          a * mesh_.V.row(static_cast<Eigen::Index>(v)).transpose();
       w[static_cast<size_t>(g.vnode[v])] += a;
     }
-    int fallback = 0;
+    int moved = 0;
+    *failed = 0;
     for (size_t n = 0; n < g.pos.size(); ++n) {
       if (!g.alive[n]) continue;
       const Vec3 raw = g.pos[n];
       const bool raw_in = inside(raw);
-      const double raw_d = raw_in ? surface_distance(raw) : 0.0;
       if (opt_.centring == "centroid" && w[n] > 0) {
         const Vec3 c = sum[n] / w[n];
-        if (inside(c) && (!raw_in || surface_distance(c) >= 0.5 * raw_d)) {
+        if (inside(c) && (!raw_in || surface_distance(c) >= 0.5 * surface_distance(raw))) {
           g.pos[n] = c;
           continue;
         }
       }
       if (raw_in) continue;
-      ++moved_;
-      // Outside (the contracted curve can cut through concave thin parts): the smallest move
-      // inside, across the closest surface point to the middle of the chord behind it.
-      {
-        Vec3 q;
-        bvh_.squared_distance(raw, &q);
-        Vec3 dir = q - raw;
-        if (dir.norm() > 0) {
-          dir.normalize();
-          const double s1 = bvh_.first_hit(raw, dir, 0.0);
-          if (std::isfinite(s1)) {
-            const double s2 = bvh_.first_hit(raw, dir, s1 * (1 + 1e-9) + margin_ * 1e-3);
-            if (std::isfinite(s2)) {
-              const Vec3 mid = raw + 0.5 * (s1 + s2) * dir;
-              if (inside(mid)) {
-                g.pos[n] = mid;
-                continue;
-              }
-            }
-          }
-        }
+      ++moved;
+      if (chord_middle(raw, &g.pos[n])) continue;
+      if (w[n] > 0 && inside(sum[n] / w[n])) {
+        g.pos[n] = sum[n] / w[n];
+        continue;
       }
-      if (w[n] > 0) {
-        const Vec3 c = sum[n] / w[n];
-        if (inside(c)) {
-          g.pos[n] = c;
-          continue;
-        }
-      }
-      // Neither inside: step inward from the closest surface point.
-      const Vec3 start = w[n] > 0 ? Vec3(sum[n] / w[n]) : raw;
-      Vec3 q;
-      int f = -1;
-      bvh_.squared_distance(start, &q, &f);
-      bool ok = false;
-      if (f >= 0) {
-        const Vec3 a = mesh_.V.row(mesh_.F(f, 0)), b = mesh_.V.row(mesh_.F(f, 1)),
-                   c = mesh_.V.row(mesh_.F(f, 2));
-        Vec3 nrm = (b - a).cross(c - a);
-        const double scale = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()});
-        if (nrm.norm() > 0) {
-          nrm.normalize();
-          for (double s : {2.0, 1.0, 0.5, 0.25, 0.1, 0.03}) {
-            const Vec3 p = q - s * scale * nrm;
-            if (inside(p)) {
-              g.pos[n] = p;
-              ok = true;
-              break;
-            }
-          }
-        }
-      }
-      ++fallback;
-      (void)ok;
+      if (!step_inside(w[n] > 0 ? Vec3(sum[n] / w[n]) : raw, &g.pos[n])) ++*failed;
     }
-    return fallback;
+    return moved;
+  }
+
+  // The middle of the chord entered through the surface point closest to p (outside).
+  bool chord_middle(const Vec3& p, Vec3* out) const {
+    Vec3 q;
+    bvh_.squared_distance(p, &q);
+    Vec3 dir = q - p;
+    if (!(dir.norm() > 0)) return false;
+    dir.normalize();
+    const double s1 = bvh_.first_hit(p, dir, 0.0);
+    if (!std::isfinite(s1)) return false;
+    const double s2 = bvh_.first_hit(p, dir, s1 * (1 + 1e-9) + margin_ * 1e-3);
+    if (!std::isfinite(s2)) return false;
+    const Vec3 mid = p + 0.5 * (s1 + s2) * dir;
+    if (!inside(mid)) return false;
+    *out = mid;
+    return true;
+  }
+
+  // A point just inside the surface point closest to p, along the inward face normal.
+  bool step_inside(const Vec3& p, Vec3* out) const {
+    Vec3 q;
+    int f = -1;
+    bvh_.squared_distance(p, &q, &f);
+    if (f < 0) return false;
+    const Vec3 a = mesh_.V.row(mesh_.F(f, 0)), b = mesh_.V.row(mesh_.F(f, 1)),
+               c = mesh_.V.row(mesh_.F(f, 2));
+    Vec3 nrm = (b - a).cross(c - a);
+    const double scale = std::max({(b - a).norm(), (c - a).norm(), (c - b).norm()});
+    if (!(nrm.norm() > 0)) return false;
+    nrm.normalize();
+    for (double s : {2.0, 1.0, 0.5, 0.25, 0.1, 0.03}) {
+      const Vec3 x = q - s * scale * nrm;
+      if (inside(x)) {
+        *out = x;
+        return true;
+      }
+    }
+    return false;
   }
 
   // Prunes the one most spurious terminal branch, if any. Returns true if it pruned.
@@ -378,7 +374,8 @@ class Finalizer {
       const double r = std::max(inscribed[static_cast<size_t>(junction)], 1e-300);
       int count = 0;
       for (int n : b.nodes)
-        if (n != junction) count += static_cast<int>(s.nodes[static_cast<size_t>(n)].vertices.size());
+        if (n != junction)
+          count += static_cast<int>(s.nodes[static_cast<size_t>(n)].vertices.size());
       // How far the terminal sticks out of the rest of the skeleton: its distance to the
       // nearest node off its branch (or the junction) relative to that node's inscribed radius.
       for (int n : b.nodes) on_branch[static_cast<size_t>(n)] = 1;
@@ -387,8 +384,8 @@ class Finalizer {
       double protrusion = std::numeric_limits<double>::infinity();
       for (size_t n = 0; n < s.nodes.size(); ++n) {
         if (on_branch[n]) continue;
-        protrusion = std::min(protrusion, (s.nodes[n].position - tp).norm() /
-                                              std::max(inscribed[n], 1e-300));
+        protrusion = std::min(protrusion,
+                              (s.nodes[n].position - tp).norm() / std::max(inscribed[n], 1e-300));
       }
       for (int n : b.nodes) on_branch[static_cast<size_t>(n)] = 0;
       // Slenderness: length over the branch's typical thickness (median node radius, the mean
@@ -412,9 +409,6 @@ class Finalizer {
           std::min({b.length / r / opt_.prune_length_ratio, protrusion / opt_.prune_length_ratio,
                     opt_.prune_min_slenderness > 0 ? slender / opt_.prune_min_slenderness
                                                    : std::numeric_limits<double>::infinity()});
-      if (std::getenv("XPARAM_PRUNE_DEBUG"))  // DEV ONLY
-        std::fprintf(stderr, "terminal %d: length %.3g r_j %.3g len/r %.3f protrusion %.3f slender %.3f count %d\n",
-                     terminal, b.length, r, b.length / r, protrusion, slender, count);
       const bool spurious = score < 1.0 || count < min_vertices;
       if (!spurious) continue;
       // The fewest vertices first among tiny ones, then the least protruding.
@@ -426,7 +420,8 @@ class Finalizer {
     }
     if (best < 0) return false;
     const SkeletonBranch& b = s.branches[static_cast<size_t>(best)];
-    const int junction = deg[static_cast<size_t>(b.nodes.front())] == 1 ? b.nodes.back() : b.nodes.front();
+    const int junction =
+        deg[static_cast<size_t>(b.nodes.front())] == 1 ? b.nodes.back() : b.nodes.front();
     const int gj = v.to_graph[static_cast<size_t>(junction)];
     for (int n : b.nodes) {
       if (n == junction) continue;
@@ -500,7 +495,8 @@ class Finalizer {
           const int u = stack.back();
           stack.pop_back();
           ++size;
-          for (int k = adj_.off[static_cast<size_t>(u)]; k < adj_.off[static_cast<size_t>(u) + 1]; ++k) {
+          for (int k = adj_.off[static_cast<size_t>(u)]; k < adj_.off[static_cast<size_t>(u) + 1];
+               ++k) {
             const int w = adj_.nbr[static_cast<size_t>(k)];
             if (comp[static_cast<size_t>(w)] < 0 && vbranch[static_cast<size_t>(w)] == br) {
               comp[static_cast<size_t>(w)] = c;
@@ -531,13 +527,16 @@ class Finalizer {
         if (members[c].empty()) continue;
         std::vector<int> votes(static_cast<size_t>(nb), 0);
         for (int u : members[c])
-          for (int k = adj_.off[static_cast<size_t>(u)]; k < adj_.off[static_cast<size_t>(u) + 1]; ++k) {
+          for (int k = adj_.off[static_cast<size_t>(u)]; k < adj_.off[static_cast<size_t>(u) + 1];
+               ++k) {
             const int w = adj_.nbr[static_cast<size_t>(k)];
-            if (comp[static_cast<size_t>(w)] != static_cast<int>(c)) ++votes[static_cast<size_t>(vbranch[static_cast<size_t>(w)])];
+            if (comp[static_cast<size_t>(w)] != static_cast<int>(c))
+              ++votes[static_cast<size_t>(vbranch[static_cast<size_t>(w)])];
           }
         int target = -1;
         for (int b = 0; b < nb; ++b)
-          if (votes[static_cast<size_t>(b)] > 0 && (target < 0 || votes[static_cast<size_t>(b)] > votes[static_cast<size_t>(target)]))
+          if (votes[static_cast<size_t>(b)] > 0 &&
+              (target < 0 || votes[static_cast<size_t>(b)] > votes[static_cast<size_t>(target)]))
             target = b;
         if (target < 0) continue;
         for (int u : members[c]) new_branch[static_cast<size_t>(u)] = target;
@@ -547,7 +546,8 @@ class Finalizer {
       // Relabelled vertices take the nearest node of their new branch.
       for (int i = 0; i < nv; ++i) {
         if (new_branch[static_cast<size_t>(i)] == vbranch[static_cast<size_t>(i)]) continue;
-        const SkeletonBranch& b = s.branches[static_cast<size_t>(new_branch[static_cast<size_t>(i)])];
+        const SkeletonBranch& b =
+            s.branches[static_cast<size_t>(new_branch[static_cast<size_t>(i)])];
         const Vec3 p = mesh_.V.row(i).transpose();
         int best = b.nodes.front();
         double bd = std::numeric_limits<double>::infinity();
@@ -594,7 +594,8 @@ class Finalizer {
       const int lo = std::max(0, k - opt_.projection_window);
       const int hi = std::min(last, k + opt_.projection_window);
       const Vec3 p = mesh_.V.row(i).transpose();
-      double best_d = std::numeric_limits<double>::infinity(), best_t = b.arc[static_cast<size_t>(k)];
+      double best_d = std::numeric_limits<double>::infinity(),
+             best_t = b.arc[static_cast<size_t>(k)];
       for (int j = lo; j < hi; ++j) {
         const Vec3 a = s.nodes[static_cast<size_t>(b.nodes[static_cast<size_t>(j)])].position;
         const Vec3 c = s.nodes[static_cast<size_t>(b.nodes[static_cast<size_t>(j) + 1])].position;
@@ -604,7 +605,8 @@ class Finalizer {
         const double d = (a + u * ac - p).squaredNorm();
         if (d < best_d) {
           best_d = d;
-          best_t = b.arc[static_cast<size_t>(j)] + u * (b.arc[static_cast<size_t>(j) + 1] - b.arc[static_cast<size_t>(j)]);
+          best_t = b.arc[static_cast<size_t>(j)] +
+                   u * (b.arc[static_cast<size_t>(j) + 1] - b.arc[static_cast<size_t>(j)]);
         }
       }
       t0[static_cast<size_t>(i)] = best_t;
@@ -615,7 +617,8 @@ class Finalizer {
         const int bid = s.vertex_branch[static_cast<size_t>(i)];
         double sum = t0[static_cast<size_t>(i)];
         int cnt = 1;
-        for (int k = adj_.off[static_cast<size_t>(i)]; k < adj_.off[static_cast<size_t>(i) + 1]; ++k) {
+        for (int k = adj_.off[static_cast<size_t>(i)]; k < adj_.off[static_cast<size_t>(i) + 1];
+             ++k) {
           const int w = adj_.nbr[static_cast<size_t>(k)];
           if (s.vertex_branch[static_cast<size_t>(w)] != bid) continue;
           sum += t[static_cast<size_t>(w)];
@@ -643,14 +646,12 @@ class Finalizer {
   Adjacency adj_;
   Eigen::VectorXd area_;
   double margin_ = 0;
-
- public:
-  mutable int moved_ = 0;
 };
 
 int mesh_genus(const Mesh& mesh) {
   // Closed manifold: E = 3F/2, chi = V - E + F = 2 - 2g.
-  const long chi = static_cast<long>(mesh.num_vertices()) - 3L * mesh.num_faces() / 2 + mesh.num_faces();
+  const long chi =
+      static_cast<long>(mesh.num_vertices()) - 3L * mesh.num_faces() / 2 + mesh.num_faces();
   return static_cast<int>(std::max(0L, (2 - chi) / 2));
 }
 
@@ -662,8 +663,9 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
   const int nn = static_cast<int>(raw.node_positions.size());
   if (nn == 0) throw AlgorithmError("finalize_skeleton: the raw skeleton has no nodes");
   if (static_cast<int>(raw.vertex_node.size()) != nv)
-    throw AlgorithmError("finalize_skeleton: vertex_node has " + std::to_string(raw.vertex_node.size()) +
-                         " entries for " + std::to_string(nv) + " vertices");
+    throw AlgorithmError("finalize_skeleton: vertex_node has " +
+                         std::to_string(raw.vertex_node.size()) + " entries for " +
+                         std::to_string(nv) + " vertices");
   for (int n : raw.vertex_node)
     if (n < 0 || n >= nn) throw AlgorithmError("finalize_skeleton: vertex_node out of range");
   for (const auto& e : raw.edges)
@@ -696,12 +698,14 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
   View view;
   for (int round = 0; round < 20; ++round) {
     st.removed_empty_nodes += remove_empty_nodes(g);
-    st.nodes_moved_inside = fin.centre(g);
+    int failed = 0;
+    st.nodes_moved_inside = fin.centre(g, &failed);
     while (fin.prune_one(g)) {
       ++st.pruned_branches;
       st.removed_empty_nodes += remove_empty_nodes(g);
     }
-    fin.centre(g);
+    st.nodes_moved_inside += fin.centre(g, &failed);
+    st.nodes_outside = failed;
     view = make_view(g);
     st.relabelled_vertices += fin.assign_branches(g, view, vbranch);
     std::vector<int> cnt = g.counts();
@@ -715,7 +719,8 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
   s.mesh_faces = mesh.num_faces();
   s.vertex_node.resize(static_cast<size_t>(nv));
   for (int i = 0; i < nv; ++i)
-    s.vertex_node[static_cast<size_t>(i)] = view.from_graph[static_cast<size_t>(g.vnode[static_cast<size_t>(i)])];
+    s.vertex_node[static_cast<size_t>(i)] =
+        view.from_graph[static_cast<size_t>(g.vnode[static_cast<size_t>(i)])];
   s.vertex_branch = vbranch;
   fin.coordinates(s);
   for (auto& n : s.nodes) {
@@ -723,14 +728,17 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
     for (int v : n.vertices) sum += (mesh.V.row(v).transpose() - n.position).norm();
     n.radius = n.vertices.empty() ? 0.0 : sum / static_cast<double>(n.vertices.size());
   }
-  log_verbose("finalize: " + std::to_string(fin.moved_) + " node placements outside the surface");
+  if (st.nodes_outside > 0)
+    log_warning("finalize_skeleton: " + std::to_string(st.nodes_outside) +
+                " nodes could not be moved inside the surface");
   {
     std::ostringstream os;
     os << "finalize: " << st.raw_nodes << " raw nodes -> " << s.nodes.size() << " nodes, "
        << s.terminals.size() << " terminals, " << s.junctions.size() << " junctions; removed "
        << st.removed_empty_nodes << " empty nodes, pruned " << st.pruned_branches
        << " branches, relabelled " << st.relabelled_vertices << " vertices, cut "
-       << st.removed_cycle_edges << " cycle edges";
+       << st.removed_cycle_edges << " cycle edges, moved " << st.nodes_moved_inside
+       << " nodes inside";
     log_verbose(os.str());
   }
   if (stats) *stats = st;

@@ -39,8 +39,8 @@ struct FinalizeOptions {
   int coordinate_smoothing = 4;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(FinalizeOptions, prune_length_ratio, prune_min_slenderness,
-                                   prune_vertex_fraction, prune_min_vertices, centring, projection_window,
-                                   coordinate_smoothing)
+                                   prune_vertex_fraction, prune_min_vertices, centring,
+                                   projection_window, coordinate_smoothing)
 
 /// What finalize did (for logs and tests).
 struct FinalizeStats {
@@ -49,7 +49,8 @@ struct FinalizeStats {
   int pruned_branches = 0;
   int relabelled_vertices = 0;  ///< vertices moved to another branch to keep regions connected
   int removed_cycle_edges = 0;
-  int nodes_moved_inside = 0;   ///< nodes whose raw and centroid positions were both outside
+  int nodes_moved_inside = 0;  ///< node placements that were outside the surface, moved in
+  int nodes_outside = 0;       ///< nodes every inside candidate failed for (should be 0)
 };
 
 /// Turns `raw` (computed on `mesh`) into the final skeleton. Deterministic. Throws

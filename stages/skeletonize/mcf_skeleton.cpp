@@ -16,8 +16,6 @@
 #include "common/cotangent_laplacian.h"
 #include "common/errors.h"
 #include "common/log.h"
-#include "common/mesh_io.h"
-#include <cstdlib>
 #include "stages/skeletonize/mesh_bvh.h"
 
 namespace xparam {
@@ -209,7 +207,6 @@ class Contraction {
   }
 
   // P: medial point per input vertex (rows of input vertices still alive are used).
-  bool is_fixed(size_t i) const { return tm_.property(fixed_, tm_.vertex_handle(static_cast<unsigned>(i))); }
   void set_poles(const Eigen::MatrixXd& P, const std::vector<char>& valid) {
     for (auto v : tm_.vertices()) {
       const int i = tm_.property(rep_, v);
@@ -365,7 +362,7 @@ class Contraction {
     SpMat D(nfree, nfree);
     D.setFromTriplets(diag.begin(), diag.end());
     N += D;
-    Eigen::SimplicialLLT<SpMat, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
+    Eigen::SimplicialLDLT<SpMat, Eigen::Lower, Eigen::AMDOrdering<int>> solver;
     solver.compute(N);
     if (solver.info() != Eigen::Success)
       throw AlgorithmError("compute_mcf_skeleton: factorization of the contraction system failed");
@@ -418,7 +415,8 @@ class Contraction {
         auto a = tm_.from_vertex_handle(h0), b = tm_.to_vertex_handle(h0);
         const bool fa = tm_.property(fixed_, a), fb = tm_.property(fixed_, b);
         // The kept vertex is the frozen one, else the one with the smaller index.
-        TriMesh::HalfedgeHandle h = fa && !fb ? h1 : (fb && !fa ? h0 : (a.idx() < b.idx() ? h1 : h0));
+        TriMesh::HalfedgeHandle h =
+            fa && !fb ? h1 : (fb && !fa ? h0 : (a.idx() < b.idx() ? h1 : h0));
         if (!tm_.is_collapse_ok(h)) {
           if (fa == fb && tm_.is_collapse_ok(tm_.opposite_halfedge_handle(h))) {
             h = tm_.opposite_halfedge_handle(h);
@@ -566,7 +564,7 @@ class Contraction {
   TriMesh tm_;
   OpenMesh::VPropHandleT<int> rep_;
   OpenMesh::VPropHandleT<char> fixed_;
-  std::vector<Vec3> pole_;       // per union-find id (the rep of a live vertex is a root)
+  std::vector<Vec3> pole_;  // per union-find id (the rep of a live vertex is a root)
   std::vector<char> has_pole_;
   UnionFind uf_;
   double diag_ = 1, min_len_ = 0, area0_ = 1;
@@ -682,7 +680,8 @@ CurveResult meso_to_curve(const std::vector<Vec3>& P, const std::vector<std::arr
   for (int a = 0; a < n; ++a)
     if (alive[static_cast<size_t>(a)])
       for (int b : nb[static_cast<size_t>(a)])
-        if (a < b) r.edges.push_back({node_of[static_cast<size_t>(a)], node_of[static_cast<size_t>(b)]});
+        if (a < b)
+          r.edges.push_back({node_of[static_cast<size_t>(a)], node_of[static_cast<size_t>(b)]});
   return r;
 }
 
@@ -756,8 +755,9 @@ RawSkeleton compute_mcf_skeleton(const Mesh& mesh, const McfOptions& options, Mc
     throw AlgorithmError("compute_mcf_skeleton: vertex positions are not finite");
   if (!(options.omega_H > 0) || options.omega_M < 0 || !(options.min_edge_length > 0) ||
       options.max_iterations < 1)
-    throw AlgorithmError("compute_mcf_skeleton: invalid options (omega_H > 0, omega_M >= 0, "
-                         "min_edge_length > 0, max_iterations >= 1 required)");
+    throw AlgorithmError(
+        "compute_mcf_skeleton: invalid options (omega_H > 0, omega_M >= 0, "
+        "min_edge_length > 0, max_iterations >= 1 required)");
   CpuClock sw;
   Contraction contraction(mesh, options);
   McfStats local;
@@ -775,14 +775,6 @@ RawSkeleton compute_mcf_skeleton(const Mesh& mesh, const McfOptions& options, Mc
   std::vector<int> input_to_meso;
   contraction.export_meso(mesh.num_vertices(), P, F, input_to_meso);
   CurveResult curve = meso_to_curve(P, F);
-  if (const char* dump = std::getenv("XPARAM_MCF_DUMP")) {  // DEV ONLY
-    Mesh mm; mm.V.resize(P.size(),3); mm.F.resize(F.size(),3);
-    for (size_t i=0;i<P.size();++i) mm.V.row(i)=P[i].transpose();
-    for (size_t f=0;f<F.size();++f) mm.F.row(f) << F[f][0],F[f][1],F[f][2];
-    MeshWriteOptions w; w.vertex_colors.resize(P.size(),3);
-    for (size_t i=0;i<P.size();++i) w.vertex_colors.row(i) = contraction.is_fixed(i) ? Eigen::RowVector3d(1,0,0) : Eigen::RowVector3d(0.7,0.7,0.7);
-    write_mesh(dump, mm, w);
-  }
   RawSkeleton raw;
   raw.node_positions = curve.positions;
   raw.edges = curve.edges;

@@ -46,9 +46,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(McfOptions, omega_L, omega_H, omega_M, min_ed
 /// What the contraction did (for logs, tests and benchmarks).
 struct McfStats {
   int iterations = 0;
-  int meso_vertices = 0;   ///< vertices of the meso-skeleton when the contraction stopped
-  int fixed_vertices = 0;  ///< of those, frozen as skeletal
-  int poles_used = 0;      ///< input vertices with a medial point inside the surface
+  int meso_vertices = 0;        ///< vertices of the meso-skeleton when the contraction stopped
+  int fixed_vertices = 0;       ///< of those, frozen as skeletal
+  int poles_used = 0;           ///< input vertices with a medial point inside the surface
   double final_area_ratio = 0;  ///< meso-skeleton area / input area
 };
 

@@ -1,12 +1,10 @@
 #include "stages/skeletonize/skeletonize.h"
 
 #include <cmath>
-#include <cstdlib>
 #include <sstream>
 
 #include "common/errors.h"
 #include "common/log.h"
-
 
 namespace xparam {
 
@@ -24,33 +22,22 @@ Skeleton run_skeletonize(const SkeletonizeOptions& options, const Mesh& mesh) {
     raw = compute_mcf_skeleton(mesh, options.mcf, &st);
     std::ostringstream os;
     os << "mcf: " << st.iterations << " iterations, meso-skeleton " << st.meso_vertices
-       << " vertices (" << st.fixed_vertices << " frozen), " << st.poles_used
-       << " medial points, " << raw.node_positions.size() << " raw nodes, " << sw.seconds()
-       << " s";
+       << " vertices (" << st.fixed_vertices << " frozen), " << st.poles_used << " medial points, "
+       << raw.node_positions.size() << " raw nodes, " << sw.seconds() << " s";
     log_verbose(os.str());
   } else if (options.method == "levelset") {
 #if XPARAM_SKELETONIZE_HAVE_LEVELSET
     LevelSetSkeletonStats st;
     raw = compute_levelset_skeleton(mesh, options.levelset, &st);
     std::ostringstream os;
-    os << "levelset: " << st.levels << " levels, " << raw.node_positions.size()
-       << " raw nodes, " << sw.seconds() << " s";
+    os << "levelset: " << st.levels << " levels, " << raw.node_positions.size() << " raw nodes, "
+       << sw.seconds() << " s";
     log_verbose(os.str());
 #else
     throw UsageError("method 'levelset' not available in this build");
 #endif
   } else {
     throw UsageError("unknown method '" + options.method + "' (expected mcf or levelset)");
-  }
-  if (const char* dump = std::getenv("XPARAM_RAW_DUMP")) {  // DEV ONLY
-    Skeleton r;
-    for (size_t i = 0; i < raw.node_positions.size(); ++i) { SkeletonNode n; n.id = i; n.position = raw.node_positions[i]; r.nodes.push_back(n); }
-    r.edges = raw.edges;
-    rebuild_skeleton_topology(r);
-    r.mesh_vertices = mesh.num_vertices(); r.mesh_faces = mesh.num_faces();
-    r.vertex_node = raw.vertex_node;
-    for (int i = 0; i < mesh.num_vertices(); ++i) { SkeletonCoordinate c; c.branch = 0; c.t = 0; c.point = raw.node_positions[raw.vertex_node[i]]; r.vertex_coord.push_back(c); }
-    write_json_document(dump, skeleton_to_json(r));
   }
   Skeleton s = finalize_skeleton(mesh, raw, options.finalize);
   std::ostringstream os;
@@ -73,12 +60,18 @@ Eigen::Vector3d hsv_to_rgb(double h, double s, double v) {
   const double f = hh - std::floor(hh);
   const double p = v * (1 - s), q = v * (1 - s * f), t = v * (1 - s * (1 - f));
   switch (i) {
-    case 0: return {v, t, p};
-    case 1: return {q, v, p};
-    case 2: return {p, v, t};
-    case 3: return {p, q, v};
-    case 4: return {t, p, v};
-    default: return {v, p, q};
+    case 0:
+      return {v, t, p};
+    case 1:
+      return {q, v, p};
+    case 2:
+      return {p, v, t};
+    case 3:
+      return {p, q, v};
+    case 4:
+      return {t, p, v};
+    default:
+      return {v, p, q};
   }
 }
 

@@ -246,10 +246,8 @@ bool elector_less(const Elector& a, const Elector& b) {
 
 class Search {
  public:
-  /// `n_ref`: the number of pairs the relational terms are normalised for (<= 0: the number
-  /// of significant terminals on the smaller side).
   Search(const SkelmatchOptions& o, const SkeletonTree& S, const SkeletonTree& T,
-         const std::vector<std::pair<int, int>>& pins, int n_ref)
+         const std::vector<std::pair<int, int>>& pins)
       : o_(o), S_(S), T_(T) {
     std::vector<char> pinned_s(static_cast<size_t>(S.size()), 0),
         pinned_t(static_cast<size_t>(T.size()), 0);
@@ -293,6 +291,21 @@ class Search {
                                      o.unmatched_share * std::min(share[a], 0.3) - own[a]);
       return extra;
     };
+    // Twins: near-identical terminals of one limb (the two toes of a camel's foot). Matching
+    // either is equivalent, so a later twin may only be matched when its earlier twin is,
+    // which removes the equivalent duplicates from the search.
+    auto twins = [&](const SkeletonTree& tree, const std::vector<TerminalInfo>& v,
+                     const std::vector<int>& g) {
+      std::vector<int> prev(v.size(), -1);
+      for (size_t b = 0; b < v.size(); ++b)
+        for (size_t a = 0; a < b && prev[b] < 0; ++a)
+          if (g[a] == g[b] && tree.distance(v[a].node, v[b].node) < o.spur_extent * tree.D() &&
+              unary_cost(v[a], v[b], o) < 0.25)
+            prev[b] = static_cast<int>(a);
+      return prev;
+    };
+    twin_s_ = twins(S, src_, gsrc_);
+    twin_t_ = twins(T, tgt_, gtgt_);
     gextra_s_ = extras(src_, gsrc_);
     gextra_t_ = extras(tgt_, gtgt_);
     glast_s_.assign(gextra_s_.size(), 0);
@@ -302,14 +315,12 @@ class Search {
       nodes_t_.push_back(p.second);
       pins_.push_back({nodes_s_.size() - 1, nodes_t_.size() - 1});
     }
-    // Reference number of pairs for normalising the pairwise and orientation terms.
-    int sig_s = static_cast<int>(pins.size()), sig_t = static_cast<int>(pins.size());
-    for (const auto& t : src_) sig_s += t.significant;
-    for (const auto& t : tgt_) sig_t += t.significant;
-    n_ref_ = std::max(3, n_ref > 0 ? n_ref : std::min(sig_s, sig_t));
-    fp_ = 2.0 / (n_ref_ - 1);
-    fo_ = o.orientation_weight * 3.0 / (0.5 * (n_ref_ - 1) * (n_ref_ - 2));
-
+    // The relational terms are means over each pair's relations, so their weights depend on
+    // the final number of pairs k; partial costs use the smallest possible weights (those of
+    // the largest possible k), which keeps the search's bounds admissible.
+    k_max_ = std::max(3, static_cast<int>(pins.size() + std::min(nfs_, nft_)));
+    wp_min_ = pair_weight(k_max_);
+    wo_min_ = orientation_weight(k_max_);
     auto geo = [](const SkeletonTree& tree, const std::vector<int>& nodes) {
       std::vector<std::vector<double>> g(nodes.size(), std::vector<double>(nodes.size(), 0.0));
       for (size_t a = 0; a < nodes.size(); ++a)
@@ -319,6 +330,21 @@ class Search {
     };
     gs_ = geo(S, nodes_s_);
     gt_ = geo(T, nodes_t_);
+    // Limb directions (limb root -> terminal); pinned nodes have none.
+    auto dirs = [](const SkeletonTree& tree, const std::vector<TerminalInfo>& v, size_t n) {
+      std::vector<Eigen::Vector3d> d(n, Eigen::Vector3d::Zero());
+      for (size_t k = 0; k < v.size(); ++k) {
+        Eigen::Vector3d x = tree.position(v[k].node) - tree.position(v[k].limb_root);
+        if (x.norm() > 1e-9 * tree.D()) d[k] = x.normalized();
+      }
+      std::vector<std::vector<double>> c(n, std::vector<double>(n, 2.0));  // 2: undefined
+      for (size_t a = 0; a < n; ++a)
+        for (size_t b = 0; b < n; ++b)
+          if (d[a].squaredNorm() > 0 && d[b].squaredNorm() > 0) c[a][b] = d[a].dot(d[b]);
+      return c;
+    };
+    cs_ = dirs(S, src_, nodes_s_.size());
+    ct_ = dirs(T, tgt_, nodes_t_.size());
     os_ = std::make_unique<OrientationTable>(S, nodes_s_);
     ot_ = std::make_unique<OrientationTable>(T, nodes_t_);
 
@@ -467,7 +493,7 @@ class Search {
     }
     for (size_t j = 0; j < nft_; ++j)
       if (!used[j]) t.unmatched += tgt_[j].unmatched_cost;
-    return t;
+    return finalize(t, static_cast<int>(m.size()));
   }
 
   /// Per-pair diagnostics and global agreement measures of an assignment.
@@ -499,7 +525,7 @@ class Search {
       std::vector<std::pair<size_t, size_t>> others;
       for (const auto& x : m)
         if (x.first != i) others.push_back(x);
-      Terms r = relations(i, j, others);
+      Terms r = finalize(relations(i, j, others), static_cast<int>(m.size()));
       pairs.push_back({{"source", src_[i].node},
                        {"target", tgt_[j].node},
                        {"unary", cu_[i][j]},
@@ -522,7 +548,23 @@ class Search {
   const std::vector<Elector>& electors() const { return electors_; }
   long expansions() const { return expansions_; }
   bool complete() const { return !aborted_; }
-  int n_ref() const { return n_ref_; }
+  /// Weight of one pairwise relation when k pairs are matched: each pair carries the mean of
+  /// its k - 1 relations.
+  static double pair_weight(int k) { return k >= 2 ? 2.0 / (k - 1) : 0.0; }
+  /// Weight of one triple: each pair carries the mean over its (k-1)(k-2)/2 triples.
+  double orientation_weight(int k) const {
+    return k >= 3 ? o_.orientation_weight * 3.0 / (0.5 * (k - 1) * (k - 2)) : 0.0;
+  }
+  /// Partial cost (raw relation sums at the smallest weights): a lower bound of the final one.
+  double bound_total(const Terms& raw) const {
+    return raw.unary + raw.unmatched + wp_min_ * raw.pairwise + wo_min_ * raw.orientation;
+  }
+  /// Final terms of k matched pairs from raw relation sums.
+  Terms finalize(Terms raw, int k) const {
+    raw.pairwise *= pair_weight(k);
+    raw.orientation *= orientation_weight(k);
+    return raw;
+  }
   json descriptors() const {
     auto one = [](const std::vector<TerminalInfo>& v, const std::vector<int>& groups) {
       json a = json::array();
@@ -549,12 +591,22 @@ class Search {
   }
 
  private:
+  /// Cost of the relation between pairs (i, j) and (a, b): their skeleton-geodesic distances
+  /// should agree and so should the angle between their limb directions.
+  double relation(size_t i, size_t j, size_t a, size_t b) const {
+    double c = rho((gs_[i][a] - gt_[j][b]) / o_.sigma_geodesic);
+    const double x = cs_[i][a], y = ct_[j][b];
+    if (o_.direction_weight > 0 && x <= 1.5 && y <= 1.5)
+      c += o_.direction_weight * rho((x - y) / o_.sigma_direction);
+    return c;
+  }
+
   /// Pairwise and orientation cost of adding pair (i, j) to the matched list m.
   Terms relations(size_t i, size_t j, const std::vector<std::pair<size_t, size_t>>& m) const {
     Terms t;
     double pw = 0, ori = 0;
     for (size_t p = 0; p < m.size(); ++p) {
-      pw += rho((gs_[i][m[p].first] - gt_[j][m[p].second]) / o_.sigma_geodesic);
+      pw += relation(i, j, m[p].first, m[p].second);
       if (o_.orientation_weight <= 0) continue;
       for (size_t q = p + 1; q < m.size(); ++q) {
         double a = (*os_)(i, m[p].first, m[q].first);
@@ -563,8 +615,8 @@ class Search {
           ori += std::min(1.0, std::min(std::abs(a), std::abs(b)) / o_.orientation_conditioning);
       }
     }
-    t.pairwise = fp_ * pw;
-    t.orientation = fo_ * ori;
+    t.pairwise = pw;  // raw sums; see finalize()
+    t.orientation = ori;
     return t;
   }
 
@@ -581,7 +633,7 @@ class Search {
         if (c >= best) break;
         if (used_[jj]) continue;
         for (const auto& m : matched_) {
-          c += fp_ * rho((gs_[d][m.first] - gt_[jj][m.second]) / o_.sigma_geodesic);
+          c += wp_min_ * relation(d, jj, m.first, m.second);
           if (c >= best) break;
         }
         best = std::min(best, c);
@@ -613,7 +665,7 @@ class Search {
       aborted_ = true;
       return;
     }
-    const double cost = terms.total();
+    const double cost = bound_total(terms);
     double bound = cost + lb_rest_[depth] + target_bound(depth);
     if (!electors_.empty()) bound = cost + rest_bound(depth) + target_bound(depth);
     if (!electors_.empty()) {
@@ -631,6 +683,7 @@ class Search {
       }
       for (size_t b = 0; b < gextra_t_.size(); ++b)
         if (!gt_hit[b]) e.terms.unmatched += gextra_t_[b];
+      e.terms = finalize(e.terms, static_cast<int>(matched_.size()));
       e.cost = e.terms.total();
       e.assign = assign_;
       auto pos = std::lower_bound(electors_.begin(), electors_.end(), e, elector_less);
@@ -647,8 +700,12 @@ class Search {
     };
     std::vector<Option> options;
     const size_t g = static_cast<size_t>(gsrc_[depth]);
+    const bool twin_blocked = twin_s_[depth] >= 0 && assign_[static_cast<size_t>(twin_s_[depth])] < 0;
     for (int j : cand_[depth]) {
+      if (twin_blocked) break;
       if (used_[static_cast<size_t>(j)]) continue;
+      if (twin_t_[static_cast<size_t>(j)] >= 0 && !used_[static_cast<size_t>(twin_t_[static_cast<size_t>(j)])])
+        continue;
       // Terminals of one limb map into one limb: toes of a foot go to toes of one foot.
       const int gt = gtgt_[static_cast<size_t>(j)];
       if (gpartner_s_[g] >= 0 && gpartner_s_[g] != gt) continue;
@@ -656,7 +713,7 @@ class Search {
         continue;
       Terms t = relations(depth, static_cast<size_t>(j), matched_);
       t.unary = cu_[depth][static_cast<size_t>(j)];
-      options.push_back({t.total(), j, t});
+      options.push_back({bound_total(t), j, t});
     }
     Terms none;
     none.unmatched = src_[depth].unmatched_cost;
@@ -703,14 +760,16 @@ class Search {
   size_t nfs_ = 0, nft_ = 0;
   std::vector<int> nodes_s_, nodes_t_;
   std::vector<std::pair<size_t, size_t>> pins_;
-  int n_ref_ = 3;
-  double fp_ = 1, fo_ = 1;
+  int k_max_ = 3;
+  double wp_min_ = 1, wo_min_ = 1;
   std::vector<std::vector<double>> gs_, gt_, cu_;
+  std::vector<std::vector<double>> cs_, ct_;  ///< cosines between limb directions (2: none)
   std::unique_ptr<OrientationTable> os_, ot_;
   std::vector<std::vector<int>> cand_;
   std::vector<int> gsrc_, gtgt_;  ///< limb group of each free terminal
   std::vector<double> gextra_s_, gextra_t_;  ///< extra cost of a wholly unmatched limb group
   std::vector<size_t> glast_s_;              ///< last search position of each source group
+  std::vector<int> twin_s_, twin_t_;         ///< the earlier twin of each terminal, or -1
   std::vector<int> gmatched_s_;              ///< DFS: matched members per source group
   std::vector<int> gpartner_s_, gpartner_t_; ///< DFS: the group each group is matched into
   std::vector<double> lb_rest_;
@@ -738,24 +797,11 @@ TerminalMatching match_terminals(const SkelmatchOptions& options, const Skeleton
                                  const SkeletonTree& target,
                                  const std::vector<std::pair<int, int>>& pins) {
   TerminalMatching result;
-  // The relational terms are normalised for the number of matched pairs, which is known only
-  // after the search: repeat with the number found until it is self-consistent.
-  std::unique_ptr<Search> best;
-  std::vector<int> tried;
-  int n_ref = 0;
-  for (int round = 0; round < 4; ++round) {
-    auto s = std::make_unique<Search>(options, source, target, pins, n_ref);
-    s->run();
-    std::vector<double> sh;
-    std::vector<int> a = s->vote(&sh);
-    int k = static_cast<int>(pins.size());
-    for (int j : a) k += j >= 0;
-    tried.push_back(s->n_ref());
-    best = std::move(s);
-    int next = std::max(3, k);
-    if (std::find(tried.begin(), tried.end(), next) != tried.end()) break;
-    n_ref = next;
-  }
+  auto best = std::make_unique<Search>(options, source, target, pins);
+  best->run();
+  log_verbose("skelmatch: search: " + std::to_string(best->expansions()) + " expansions" +
+              (best->complete() ? "" : " (budget exhausted)") + ", " +
+              std::to_string(best->electors().size()) + " electors");
   Search& search = *best;
   if (!search.complete())
     log_warning("skelmatch: search budget of " + std::to_string(options.search_budget) +
@@ -795,7 +841,6 @@ TerminalMatching match_terminals(const SkelmatchOptions& options, const Skeleton
   score["search_expansions"] = search.expansions();
   score["search_complete"] = search.complete();
   score["vote_fallback_to_best"] = fallback;
-  score["reference_pairs"] = search.n_ref();
   score["descriptors"] = search.descriptors();
   result.score = score;
   return result;
