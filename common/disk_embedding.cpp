@@ -61,19 +61,22 @@ Eigen::MatrixXd circle_by_arc_length(const Eigen::MatrixXd& points,
 
 DiskSolverKind disk_solver_kind_from_string(const std::string& name) {
   if (name == "lu") return DiskSolverKind::kSparseLU;
+  if (name == "gmres-lu") return DiskSolverKind::kGmresStaleLU;
   if (name == "bicgstab-lu") return DiskSolverKind::kBiCGSTABStaleLU;
-  if (name == "bicgstab-ldlt") return DiskSolverKind::kBiCGSTABStaleLDLT;
-  throw UsageError("unknown solver \"" + name + "\" (lu, bicgstab-lu, bicgstab-ldlt)");
+  if (name == "gmres-ldlt") return DiskSolverKind::kGmresStaleLDLT;
+  throw UsageError("unknown solver \"" + name + "\" (lu, gmres-lu, bicgstab-lu, gmres-ldlt)");
 }
 
 std::string to_string(DiskSolverKind kind) {
   switch (kind) {
     case DiskSolverKind::kSparseLU:
       return "lu";
+    case DiskSolverKind::kGmresStaleLU:
+      return "gmres-lu";
     case DiskSolverKind::kBiCGSTABStaleLU:
       return "bicgstab-lu";
-    case DiskSolverKind::kBiCGSTABStaleLDLT:
-      return "bicgstab-ldlt";
+    case DiskSolverKind::kGmresStaleLDLT:
+      return "gmres-ldlt";
   }
   return "?";
 }
@@ -128,7 +131,7 @@ DiskSolver::DiskSolver(const EdgeWeights& adjacency, const std::vector<int>& bou
       if (c >= 0) value_index_[static_cast<size_t>(e)] = position(r, c);
     }
   }
-  if (options_.kind == DiskSolverKind::kBiCGSTABStaleLDLT) {
+  if (uses_ldlt()) {
     transpose_index_.resize(static_cast<size_t>(A_.nonZeros()));
     for (int c = 0; c < m; ++c)
       for (int k = A_.outerIndexPtr()[c]; k < A_.outerIndexPtr()[c + 1]; ++k)
@@ -180,7 +183,7 @@ void DiskSolver::assemble(const EdgeWeights& w, const Eigen::MatrixXd& uv) {
 
 void DiskSolver::factorize() {
   Stopwatch sw;
-  if (options_.kind == DiskSolverKind::kBiCGSTABStaleLDLT) {
+  if (uses_ldlt()) {
     const double* a = A_.valuePtr();
     double* s = S_.valuePtr();
     for (Eigen::Index k = 0; k < A_.nonZeros(); ++k)
@@ -201,13 +204,84 @@ void DiskSolver::factorize() {
   stats_.factor_seconds += sw.seconds();
 }
 
-Eigen::VectorXd DiskSolver::precondition(const Eigen::VectorXd& r) const {
-  if (options_.kind == DiskSolverKind::kBiCGSTABStaleLDLT) return ldlt_->factor.solve(r);
+Eigen::VectorXd DiskSolver::precondition(const Eigen::VectorXd& r) {
+  ++stats_.preconditioner_applications;
+  if (uses_ldlt()) return ldlt_->factor.solve(r);
   return lu_->solve(r);
 }
 
-// Right-preconditioned BiCGSTAB on column `column` of b_, warm-started from x.
 bool DiskSolver::iterate(int column, Eigen::VectorXd& x, int* steps) {
+  return options_.kind == DiskSolverKind::kBiCGSTABStaleLU ? iterate_bicgstab(column, x, steps)
+                                                           : iterate_gmres(column, x, steps);
+}
+
+// Right-preconditioned restarted GMRES (the preconditioned directions are kept, so the update
+// needs no extra preconditioner application), warm-started from x. One preconditioner
+// application per step.
+bool DiskSolver::iterate_gmres(int column, Eigen::VectorXd& x, int* steps) {
+  const Eigen::VectorXd b = b_.col(column);
+  const double bnorm = b.norm();
+  *steps = 0;
+  if (bnorm == 0) {
+    x.setZero();
+    return true;
+  }
+  const double tol = options_.tolerance * bnorm;
+  const int m = 20;
+  const Eigen::Index n = x.size();
+  Eigen::MatrixXd V(n, m + 1), Z(n, m);
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + 1, m);
+  Eigen::VectorXd cs(m), sn(m), g(m + 1);
+  while (*steps < options_.max_iterations) {
+    Eigen::VectorXd r = b - A_ * x;
+    const double beta = r.norm();
+    if (beta <= tol) return x.allFinite();
+    V.col(0) = r / beta;
+    g.setZero();
+    g[0] = beta;
+    H.setZero();
+    int j = 0;
+    bool done = false;
+    for (; j < m && *steps < options_.max_iterations; ++j) {
+      ++*steps;
+      Z.col(j) = precondition(V.col(j));
+      Eigen::VectorXd w = A_ * Z.col(j);
+      for (int i = 0; i <= j; ++i) {
+        H(i, j) = w.dot(V.col(i));
+        w -= H(i, j) * V.col(i);
+      }
+      const double hnext = w.norm();
+      H(j + 1, j) = hnext;
+      if (hnext > 0) V.col(j + 1) = w / hnext;
+      for (int i = 0; i < j; ++i) {
+        const double t = cs[i] * H(i, j) + sn[i] * H(i + 1, j);
+        H(i + 1, j) = -sn[i] * H(i, j) + cs[i] * H(i + 1, j);
+        H(i, j) = t;
+      }
+      const double d = std::hypot(H(j, j), H(j + 1, j));
+      if (!(d > 0)) return false;
+      cs[j] = H(j, j) / d;
+      sn[j] = H(j + 1, j) / d;
+      H(j, j) = d;
+      H(j + 1, j) = 0;
+      g[j + 1] = -sn[j] * g[j];
+      g[j] = cs[j] * g[j];
+      if (std::abs(g[j + 1]) <= tol || hnext == 0) {
+        ++j;
+        done = true;
+        break;
+      }
+    }
+    const Eigen::VectorXd y =
+        H.topLeftCorner(j, j).triangularView<Eigen::Upper>().solve(g.head(j));
+    x += Z.leftCols(j) * y;
+    if (done) break;
+  }
+  return x.allFinite() && (b - A_ * x).norm() <= 10 * tol;
+}
+
+// Right-preconditioned BiCGSTAB on column `column` of b_, warm-started from x.
+bool DiskSolver::iterate_bicgstab(int column, Eigen::VectorXd& x, int* steps) {
   const Eigen::VectorXd b = b_.col(column);
   const double bnorm = b.norm();
   *steps = 0;

@@ -30,30 +30,36 @@ namespace xparam {
 Eigen::MatrixXd circle_by_arc_length(const Eigen::MatrixXd& points,
                                      const std::vector<std::pair<int, double>>& anchors);
 
-/// How DiskSolver solves the interior system A u = b (A: #interior square, asymmetric).
+/// How DiskSolver solves the interior system A u = b (A: #interior square, asymmetric: the
+/// mean-value and reweighted weights are not symmetric).
 enum class DiskSolverKind {
   /// Eigen SparseLU with COLAMD ordering: pattern analysed once, numeric LU every solve. Exact.
   kSparseLU,
-  /// BiCGSTAB warm-started from the current positions, preconditioned by the SparseLU factor of
-  /// an earlier system; the factor is refreshed when an inner solve needs more than
-  /// `refresh_iterations` BiCGSTAB steps or fails. Converged to `tolerance`.
+  /// Restarted GMRES(20) warm-started from the current positions, right-preconditioned by the
+  /// SparseLU factor of an earlier system; the factor is refreshed when a solve needed more
+  /// than `refresh_iterations` steps or failed. Converged to `tolerance`. The default: fewest
+  /// factorizations + preconditioner solves in the measurements (see relax.h).
+  kGmresStaleLU,
+  /// The same with BiCGSTAB (two preconditioner solves per step).
   kBiCGSTABStaleLU,
-  /// The same with a SimplicialLDLT (AMD) factor of the symmetric part (A + A^T)/2 as the
-  /// preconditioner (cheaper factor, usually more steps).
-  kBiCGSTABStaleLDLT,
+  /// GMRES preconditioned by a SimplicialLDLT (AMD) factor of the symmetric part (A + A^T)/2
+  /// (a cheaper factor, but a poor preconditioner for these systems: many more steps).
+  kGmresStaleLDLT,
 };
 
-/// Parses "lu", "bicgstab-lu", "bicgstab-ldlt". Throws UsageError otherwise.
+/// Parses "lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt". Throws UsageError otherwise.
 DiskSolverKind disk_solver_kind_from_string(const std::string& name);
 std::string to_string(DiskSolverKind kind);
 
 struct DiskSolverOptions {
-  DiskSolverKind kind = DiskSolverKind::kBiCGSTABStaleLU;
-  /// Relative residual |b - A u| / |b| at which an iterative solve stops.
+  DiskSolverKind kind = DiskSolverKind::kGmresStaleLU;
+  /// Relative residual |b - A u| / |b| at which an iterative solve stops (checked on the true
+  /// residual).
   double tolerance = 1e-10;
   /// Iterative kinds: refactorise when the previous solve needed more steps than this.
   int refresh_iterations = 8;
-  /// Iterative kinds: give up (refactorise and solve directly with LU) after this many steps.
+  /// Iterative kinds: give up (refactorise, retry, then solve directly with LU) after this
+  /// many steps.
   int max_iterations = 200;
 };
 
@@ -61,8 +67,9 @@ struct DiskSolverOptions {
 struct DiskSolverStats {
   int solves = 0;
   int factorizations = 0;
-  int iterations = 0;      ///< BiCGSTAB steps over all solves and both coordinates
+  int iterations = 0;      ///< Krylov steps over all solves and both coordinates
   int direct_fallbacks = 0;
+  long long preconditioner_applications = 0;
   double factor_seconds = 0;
   double solve_seconds = 0;
 };
@@ -91,7 +98,10 @@ class DiskSolver {
   void assemble(const EdgeWeights& weights, const Eigen::MatrixXd& uv);
   void factorize();
   bool iterate(int column, Eigen::VectorXd& x, int* steps);
-  Eigen::VectorXd precondition(const Eigen::VectorXd& r) const;
+  bool iterate_bicgstab(int column, Eigen::VectorXd& x, int* steps);
+  bool iterate_gmres(int column, Eigen::VectorXd& x, int* steps);
+  bool uses_ldlt() const { return options_.kind == DiskSolverKind::kGmresStaleLDLT; }
+  Eigen::VectorXd precondition(const Eigen::VectorXd& r);
 
   DiskSolverOptions options_;
   int n_ = 0;

@@ -49,17 +49,17 @@ TriangleLocator::TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixX
   }
   std::sort(boundary_edges_.begin(), boundary_edges_.end());
   cells_per_triangle_ = cells_per_triangle;
-  build_grid();
   max_steps_ = 4 * static_cast<int>(std::sqrt(static_cast<double>(nf))) + 64;
 }
 
 void TriangleLocator::update_positions(const Eigen::MatrixXd& uv) {
   if (uv.rows() != uv_.rows()) throw AlgorithmError("TriangleLocator: vertex count changed");
   uv_ = uv.leftCols(2);
-  build_grid();
+  grid_valid_ = false;
 }
 
 void TriangleLocator::build_grid() {
+  grid_valid_ = true;
   const int nf = static_cast<int>(F_.rows());
   // Uniform grid over the bounding box, each triangle in every cell its bounding box touches.
   lo_ = uv_.colwise().minCoeff().transpose();
@@ -147,6 +147,7 @@ bool TriangleLocator::walk(const Eigen::Vector2d& p, int start, PointLocation* o
 
 bool TriangleLocator::grid_search(const Eigen::Vector2d& p, PointLocation* out) {
   ++stats_.grid_queries;
+  if (!grid_valid_) build_grid();
   int x = static_cast<int>(std::floor((p.x() - lo_.x()) / cell_size_.x()));
   int y = static_cast<int>(std::floor((p.y() - lo_.y()) / cell_size_.y()));
   // A point more than a cell outside the bounding box is in no triangle; one just outside

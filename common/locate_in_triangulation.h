@@ -33,8 +33,8 @@ class TriangleLocator {
   TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F,
                   double cells_per_triangle = 1.0);
 
-  /// Moves the vertices (same triangulation, still a valid embedding) and rebuilds the grid;
-  /// the adjacency is kept. uv: #V by 2.
+  /// Moves the vertices (same triangulation, still a valid embedding); the adjacency is kept
+  /// and the grid is rebuilt when it is next needed. uv: #V by 2.
   void update_positions(const Eigen::MatrixXd& uv);
 
   /// Locates p, starting the walk at `hint` (a triangle index; -1 or out of range: use the grid).
@@ -60,6 +60,7 @@ class TriangleLocator {
   int nx_ = 1, ny_ = 1;
   std::vector<int> cell_start_, cell_faces_;
   double cells_per_triangle_ = 1.0;
+  bool grid_valid_ = false;
   int max_steps_ = 0;
   LocatorStats stats_;
 };

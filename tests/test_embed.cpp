@@ -183,8 +183,8 @@ TEST(DiskSolver, AffineBoundaryReproducesAffineInteriorForEverySolver) {
   Eigen::MatrixXd expect(m.num_vertices(), 2);
   for (int i = 0; i < m.num_vertices(); ++i)
     expect.row(i) = (A * m.V.row(i).head<2>().transpose() + t).transpose();
-  for (auto kind : {DiskSolverKind::kSparseLU, DiskSolverKind::kBiCGSTABStaleLU,
-                    DiskSolverKind::kBiCGSTABStaleLDLT}) {
+  for (auto kind : {DiskSolverKind::kSparseLU, DiskSolverKind::kGmresStaleLU,
+                    DiskSolverKind::kBiCGSTABStaleLU, DiskSolverKind::kGmresStaleLDLT}) {
     DiskSolverOptions o;
     o.kind = kind;
     DiskSolver solver(w, boundary, o);

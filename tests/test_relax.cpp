@@ -429,12 +429,12 @@ TEST(Relax, DeterministicAndRoundTrips) {
   }
   EXPECT_EQ(format_json(partmap_to_json(back)), ja) << "re-serialised output differs";
   // Every solver gives the same map up to solver tolerance.
-  for (const char* s : {"lu", "bicgstab-ldlt"}) {
+  for (const char* s : {"lu", "bicgstab-lu", "gmres-ldlt"}) {
     o.solver = s;
     PartMapSet c = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
     for (size_t k = 0; k < a.parts.size(); ++k)
       EXPECT_LT((c.parts[k].uv - a.parts[k].uv).cwiseAbs().maxCoeff(), 1e-7)
-          << s << ": part " << k << " differs from bicgstab-lu";
+          << s << ": part " << k << " differs from gmres-lu";
   }
 }
 
@@ -537,7 +537,7 @@ TEST(Relax, DISABLED_Bench) {
   SyntheticShape s = make_capsule(co);
   std::cerr << "capsule: " << s.mesh.num_vertices() << " vertices (" << sw.seconds() << " s)\n";
   Problem p = make_problem(s.mesh, s.mesh, ShapeTransform());
-  for (std::string solver : {"lu", "bicgstab-lu", "bicgstab-ldlt"}) {
+  for (std::string solver : {"lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt"}) {
     if (sv && solver != sv) continue;
     RelaxOptions o;
     o.solver = solver;

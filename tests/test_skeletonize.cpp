@@ -51,7 +51,7 @@ double winding_number(const Mesh& m, const Eigen::Vector3d& p) {
 
 // Every invariant of a finished skeleton on `mesh`; `name` prefixes the messages.
 void check_invariants(const Mesh& mesh, const Skeleton& s, const std::string& name,
-                      bool check_inside = true) {
+                      bool check_inside = true, int genus = 0) {
   const int nv = mesh.num_vertices();
   const int nn = static_cast<int>(s.nodes.size());
   ASSERT_GT(nn, 0) << name << ": no nodes";
@@ -60,8 +60,9 @@ void check_invariants(const Mesh& mesh, const Skeleton& s, const std::string& na
   ASSERT_EQ(static_cast<int>(s.vertex_node.size()), nv) << name << ": vertex_node size";
   ASSERT_EQ(static_cast<int>(s.vertex_branch.size()), nv) << name << ": vertex_branch size";
   ASSERT_EQ(static_cast<int>(s.vertex_coord.size()), nv) << name << ": vertex_coord size";
-  // Tree for genus 0 (all our test shapes), connected.
-  EXPECT_EQ(static_cast<int>(s.edges.size()), nn - 1) << name << ": not a tree (E != N - 1)";
+  // A tree for genus 0, one independent cycle per handle otherwise; connected.
+  EXPECT_EQ(static_cast<int>(s.edges.size()), nn - 1 + genus)
+      << name << ": expected E = N - 1 + genus (" << genus << ")";
   {
     std::vector<std::vector<int>> adj(static_cast<size_t>(nn));
     for (const auto& e : s.edges) {
@@ -168,6 +169,27 @@ double nearest_terminal_distance(const Skeleton& s, const Eigen::Vector3d& p) {
 const SyntheticShape& capsule() {
   static const SyntheticShape shape = make_capsule(CapsuleOptions());
   return shape;
+}
+
+// A torus around Z (major radius R, minor r), nu x nv quads split into triangles, outward.
+Mesh make_torus(double R, double r, int nu, int nv) {
+  Mesh m;
+  m.V.resize(nu * nv, 3);
+  m.F.resize(2 * nu * nv, 3);
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
+      m.V.row(i * nv + j) << (R + r * std::cos(v)) * std::cos(u),
+          (R + r * std::cos(v)) * std::sin(u), r * std::sin(v);
+    }
+  auto id = [&](int i, int j) { return (i % nu) * nv + (j % nv); };
+  int f = 0;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      m.F.row(f++) << id(i, j), id(i + 1, j), id(i + 1, j + 1);
+      m.F.row(f++) << id(i, j), id(i + 1, j + 1), id(i, j + 1);
+    }
+  return m;
 }
 
 std::string off_text(const Mesh& m) {
@@ -277,6 +299,18 @@ TEST(Skeletonize, QuadrupedHasSixTerminals) {
         << "quadruped: no terminal near " << shape.tip_names[l];
 }
 
+TEST(Skeletonize, TorusIsOneCycle) {
+  const Mesh m = make_torus(1.0, 0.3, 80, 24);
+  ASSERT_GT(signed_volume(m), 0) << "torus must be outward oriented";
+  const Skeleton s = run_skeletonize(SkeletonizeOptions(), m);
+  check_invariants(m, s, "torus", true, 1);
+  EXPECT_TRUE(s.terminals.empty()) << "torus: no terminals";
+  EXPECT_TRUE(s.junctions.empty()) << "torus: no junctions";
+  EXPECT_EQ(s.branches.size(), 1u) << "torus: one cyclic branch";
+  for (const auto& n : s.nodes)
+    EXPECT_NEAR(n.position.head<2>().norm(), 1.0, 0.1) << "torus: node off the core circle";
+}
+
 TEST(Skeletonize, Deterministic) {
   const Mesh& m = capsule().mesh;
   SkeletonizeOptions o;
@@ -374,6 +408,25 @@ TEST(Skeletonize, SmallExamples) {
     check_invariants(lm.mesh, s, c.file);
     EXPECT_GE(static_cast<int>(s.terminals.size()), c.min_terminals) << c.file << ": terminals";
     EXPECT_LE(static_cast<int>(s.terminals.size()), c.max_terminals) << c.file << ": terminals";
+  }
+}
+
+TEST(Skeletonize, SameTerminalCountInBothPoses) {
+  for (const auto& [a, b] :
+       {std::pair<const char*, const char*>{"tosca/wolf0.off", "tosca/wolf1.off"},
+        {"tosca/horse0.off", "tosca/horse5.off"}}) {
+    const std::string pa = shared_data(a), pb = shared_data(b);
+    if (pa.empty() || pb.empty()) {
+      std::cerr << "skipping " << a << " / " << b << " (../shared/data absent)\n";
+      continue;
+    }
+    const LoadedMesh ma = load_mesh(pa), mb = load_mesh(pb);
+    const Skeleton sa = run_skeletonize(SkeletonizeOptions(), ma.mesh);
+    const Skeleton sb = run_skeletonize(SkeletonizeOptions(), mb.mesh);
+    check_invariants(ma.mesh, sa, a, false);
+    check_invariants(mb.mesh, sb, b, false);
+    EXPECT_EQ(sa.terminals.size(), sb.terminals.size())
+        << a << " and " << b << ": different terminal counts for two poses of one shape";
   }
 }
 

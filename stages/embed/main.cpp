@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
   app.add_param("--stretch-min-decrease", o.stretch_min_decrease,
                 "Stop the stretch iterations after one that lowers the L2 stretch by less than "
                 "this fraction (one that does not lower it is undone)");
-  app.add_param("--solver", o.solver, "Linear solver: lu, bicgstab-lu or bicgstab-ldlt");
+  app.add_param("--solver", o.solver, "Linear solver: lu, gmres-lu, bicgstab-lu or gmres-ldlt");
   app.add_param("--threads", o.threads, "Worker threads over the part sides");
 
   return app.run(argc, argv, [&] {

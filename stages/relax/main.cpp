@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
                 "... the relative energy change is below this");
   app.add_param("--weight-floor", o.weight_floor,
                 "Smallest weight kept, as a fraction of the largest weight of its row");
-  app.add_param("--solver", o.solver, "Linear solver: lu, bicgstab-lu or bicgstab-ldlt");
+  app.add_param("--solver", o.solver, "Linear solver: lu, gmres-lu, bicgstab-lu or gmres-ldlt");
   app.add_param("--threads", o.threads, "Worker threads over the part pairs");
 
   return app.run(argc, argv, [&] {

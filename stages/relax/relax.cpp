@@ -142,7 +142,13 @@ void reweight(Side& s, const RelaxOptions& o, const std::string& label, int it) 
   const int n = s.mesh->num_vertices();
   EdgeWeights& w = s.w;
   const Evaluation& ev = s.ev;
-  const bool unit_step = o.step == 1.0;
+  // den^(-step); the common exponents without std::pow.
+  auto scale = [&](double den) {
+    if (o.step == 1.0) return 1.0 / den;
+    if (o.step == 0.5) return 1.0 / std::sqrt(den);
+    if (o.step == 0.25) return 1.0 / std::sqrt(std::sqrt(den));
+    return std::pow(den, -o.step);
+  };
   for (int i = 0; i < n; ++i) {
     if (s.fixed[static_cast<size_t>(i)]) continue;
     const int b = w.offset[static_cast<size_t>(i)], e = w.offset[static_cast<size_t>(i) + 1];
@@ -157,7 +163,7 @@ void reweight(Side& s, const RelaxOptions& o, const std::string& label, int it) 
                              " is not positive on edge (" + std::to_string(i) + ", " +
                              std::to_string(j) + ") in iteration " + std::to_string(it));
       double& x = w.weight[static_cast<size_t>(q)];
-      x = unit_step ? x / den : x * std::pow(den, -o.step);
+      x *= scale(den);
       wmax = std::max(wmax, x);
     }
     double sum = 0;
@@ -385,6 +391,7 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     const DiskSolverStats& ts = tgt.solver->stats();
     ss.factorizations += ts.factorizations;
     ss.iterations += ts.iterations;
+    ss.preconditioner_applications += ts.preconditioner_applications;
     ss.factor_seconds += ts.factor_seconds;
     ss.solve_seconds += ts.solve_seconds;
   }
@@ -398,7 +405,8 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
   }
   log_verbose(label + ": " + std::to_string(n) + " source vertices, " +
               std::to_string(ss.factorizations) + " factorizations, " +
-              std::to_string(ss.iterations) + " BiCGSTAB steps, solve " +
+              std::to_string(ss.iterations) + " Krylov steps, " +
+              std::to_string(ss.preconditioner_applications) + " preconditioner solves, solve " +
               fmt(ss.factor_seconds + ss.solve_seconds, 3) + " s, locate " +
               fmt(locate_seconds, 3) + " s, total " + fmt(total.seconds(), 3) + " s");
   return pm;

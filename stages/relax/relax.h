@@ -83,8 +83,8 @@ struct RelaxOptions {
   /// Every updated weight is kept at least this fraction of the largest weight of its row, so
   /// that repeated reweighting cannot underflow a weight to zero.
   double weight_floor = 1e-12;
-  /// Linear solver for eq. 3.3: "lu", "bicgstab-lu" or "bicgstab-ldlt" (common/disk_embedding.h).
-  std::string solver = "bicgstab-lu";
+  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt" (common/disk_embedding.h).
+  std::string solver = "gmres-lu";
   /// Worker threads over the part pairs (results do not depend on it).
   int threads = 2;
 };

@@ -303,16 +303,18 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       throw InvalidInputError(who, "a target vertex lies on a branch out of range");
 
   SegmentReport report;
-  const FaceGraph gs = build_face_graph(source), gt = build_face_graph(target);
-  const double edge_s = mean_edge_length(source), edge_t = mean_edge_length(target);
-
-  std::clock_t tick = std::clock();
+  const std::clock_t start = std::clock();
+  std::clock_t tick = start;
   auto phase = [&](const char* what) {
     const std::clock_t now = std::clock();
     log_verbose(std::string("segment: ") + what + ": " +
-                std::to_string(static_cast<double>(now - tick) / CLOCKS_PER_SEC) + " s CPU");
+                std::to_string(static_cast<double>(now - tick) / CLOCKS_PER_SEC) + " s CPU (" +
+                std::to_string(static_cast<double>(now - start) / CLOCKS_PER_SEC) + " s in total)");
     tick = now;
   };
+  const FaceGraph gs = build_face_graph(source), gt = build_face_graph(target);
+  const double edge_s = mean_edge_length(source), edge_t = mean_edge_length(target);
+
   phase("face graphs");
   // 1. Filtering.
   std::map<int, int> partner;
@@ -411,7 +413,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
                   str(cl_t.rounds));
       phase("labels");
       if (o.cut_snap > 0) {
-        // Snap every seam to the shortest loop around the cut axis nearby.
+        // Snap every seam to the shortest edge loop around the limb nearby.
         for (int side = 0; side < 2; ++side) {
           const Mesh& m = side == 0 ? source : target;
           const FaceGraph& g = side == 0 ? gs : gt;

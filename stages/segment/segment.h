@@ -24,18 +24,25 @@
 //     does not separate the target skeleton the way it separates the source one is dropped, as is
 //     a cut next to a part with fewer than min_part_faces core faces on either mesh.
 //  4. Surfaces. A vertex belongs to the piece its skeleton coordinate (branch, t) lies in; t is
-//     smoothed first (boundary_smoothing passes), faces take the majority label of their
-//     vertices, and labels are cleaned (largest component per label kept, islands and one-face
-//     teeth handed to their neighbours), so a cut boundary is the level line of the smoothed t:
-//     a loop around the limb. On a mesh with long or irregular triangles that edge path
-//     zig-zags, so each seam is then snapped to the shortest edge loop winding once around the
-//     cut axis within cut_snap * (seam radius) of it. These are the parts' core faces.
+//     smoothed first (boundary_smoothing Jacobi passes among neighbours on the same branch),
+//     faces take the majority label of their vertices, and labels are cleaned until stable
+//     (largest edge-connected component per label kept, the other components handed to the
+//     neighbouring label they share most edges with; one-face teeth flipped), so a cut boundary
+//     is the level line of the smoothed t: a loop around the limb. On a mesh with long or
+//     irregular triangles that edge path zig-zags, so each seam is then snapped to the shortest
+//     edge loop going once around the band of faces within cut_snap * (seam radius) of it
+//     (topological test: odd crossing number with a dual arc across the band; see
+//     snap_seam_to_shortest_loop). Triangles are never split: the map downstream is per original
+//     vertex and face. The labelled faces are the parts' core faces; they partition the mesh.
 //  5. Overlap (§3.3.2). Each part grows past each of its cuts by overlap * (seam radius) of
 //     edge-graph geodesic distance (at least overlap_min_rings rings of faces), never past the
 //     middle of the neighbour toward its next cut, so adjacent parts share a band of about twice
-//     that width. Then the boundary is refined: band triangles with two boundary edges are dropped,
-//     fans are completed where a core triangle would have two boundary edges or the part touches
-//     itself at a vertex, and holes that are not cut loops are filled.
+//     that width; the band's outer boundary is snapped to a shortest loop within half the band
+//     width (never giving up the core or the first ring). Then the boundary is refined: band
+//     triangles with two boundary edges are dropped; where the triangle belongs to the part's
+//     own core (dropping it would leave it in no part) the fan around its tip is added instead
+//     (Fig. 3.3), as are the smaller gaps where the part touches itself at a vertex; holes that
+//     are not the far side of a cut are filled.
 //  6. Disk topology. Every part must be one component of genus 0 (else AlgorithmError naming
 //     the part). Exactly one boundary loop is open: the loop of the part's cut with the longest
 //     loops (source and target loop lengths relative to their mesh's bounding-box diagonal,
@@ -48,7 +55,10 @@
 //     (normal = skeleton tangent at the cut). The same feature pair gives the target direction, so
 //     both are defined by the skeletons alone and rotate with the shape. The matching point is the
 //     open-loop vertex whose direction from the loop centroid, projected into the cut plane, is
-//     closest to the reference; with matching_points = 2 a second one opposite it. A user file
+//     closest to the reference; with matching_points = 2 a second one opposite it. Fallbacks when
+//     no candidate is 30 degrees off: the best-conditioned one if more than about 9 degrees off,
+//     then the same search over every matched pair, then (no skeleton reference at all, e.g. a
+//     capsule) the loop vertex farthest from the loop's centroid on each side. A user file
 //     (UserMatchingPoints) replaces the automatic points of the parts it names.
 #pragma once
 

@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
                 "Level set: level width as a fraction of sqrt(surface area)");
   app.add_param("--levelset-min-band-edges", l.min_band_edges,
                 "Level set: lower bound of the level width in mean edge lengths");
-  app.add_param("--levelset-source", l.source, "Level set: source choice, extremity or centre");
+  app.add_param("--levelset-source", l.source,
+                "Level set: source choice (see stages/skeletonize/levelset_skeleton.h)");
   app.add_param("--levelset-source-vertex", l.source_vertex,
                 "Level set: explicit source vertex (overrides --levelset-source if >= 0)");
 #endif

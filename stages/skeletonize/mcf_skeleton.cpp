@@ -767,7 +767,8 @@ RawSkeleton compute_mcf_skeleton(const Mesh& mesh, const McfOptions& options, Mc
     const Eigen::MatrixXd poles = shrinking_ball_medial_points(mesh, &valid, &alive);
     contraction.set_poles(poles, valid);
     local.poles_used = static_cast<int>(std::count(valid.begin(), valid.end(), 1));
-    log_verbose("mcf: medial points in " + std::to_string(sw.seconds()) + " s");
+    log_verbose("mcf: input collapse and medial points: " + std::to_string(sw.seconds()) +
+                " s CPU");
   }
   contraction.run(&local);
   std::vector<Vec3> P;

@@ -3,13 +3,31 @@
 //
 // The surface is contracted by implicit steps that solve, in least squares,
 //   [ w_L L ]       [ 0           ]
-//   [ w_H I ] x  =  [ w_H x       ]      (L: clamped cotangent Laplacian of the current mesh)
-//   [ w_M I ]       [ w_M pole    ]      (pole: medial point of the vertex, shrinking ball)
-// through the normal equations (SimplicialLDLT). After each step the mesh is remeshed (edges
-// shorter than `min_edge_length` collapse, edges opposite two obtuse angles split) and vertices
-// whose neighbourhood has become non-disk-like (skeletal) are frozen. When the area stops
-// changing, the meso-skeleton is turned into a curve by collapsing the edges of its remaining
-// triangles, shortest first. The collapse history gives every input vertex its node.
+//   [ w_H I ] x  =  [ w_H x       ]      (L: cotangent Laplacian of the current mesh, cotangents
+//   [ w_M I ]       [ w_M pole    ]       clamped to [0, max_cot]; pole: medial point)
+// over the free vertices (frozen ones are constants) through the normal equations
+// (Eigen SimplicialLDLT, AMD ordering, refactored every step since remeshing changes the pattern;
+// measured faster than SimplicialLLT and than incomplete-Cholesky CG on the examples).
+// Input edges shorter than `min_edge_length` are collapsed before the first step. After each
+// step the mesh is remeshed: edges shorter than `min_edge_length` collapse (shortest first, ties
+// by edge index; midpoint, or the frozen end; link condition checked), edges whose two opposite
+// angles exceed `max_triangle_angle` are split at the projection of the more obtuse corner.
+// Vertices whose min_edge_length-neighbourhood is not a topological disk (Euler characteristic
+// != 1) have reached the skeleton and are frozen. The flow stops when the area changes by less
+// than area_tolerance * input area in a step. The meso-skeleton is then turned into a curve by
+// collapsing the edges that still carry triangles, shortest first (ties by vertex ids), until no
+// triangle is left. Every collapse is recorded in a union-find over input vertices, so every
+// input vertex ends at exactly one node (RawSkeleton::vertex_node); vertices created by splits
+// carry no input vertex, so some nodes may own none (finalize_skeleton removes them).
+//
+// Medial attraction: the Voronoi poles of the paper need a 3D Delaunay triangulation; instead
+// each vertex gets the centre of its shrinking ball (Ma, Bae, Choi 2012): the largest ball
+// tangent at the vertex (along the inward area-weighted normal) that contains no other vertex,
+// started from half the distance to the surface along the inward normal ray (so it is inside)
+// and shrunk through any vertex found inside it (kd-tree). Vertices whose ray does not leave
+// the solid cleanly get no medial term. Measured: without it (omega_M = 0) the raw curve lies
+// outside the surface at 3.5x more nodes on the cow (52 vs 15), 18 vs 0 on the triceratops, and
+// the diplodocus needs 45 instead of 38 steps (2x the CPU time).
 #pragma once
 
 #include <Eigen/Dense>

@@ -330,21 +330,6 @@ class Search {
     };
     gs_ = geo(S, nodes_s_);
     gt_ = geo(T, nodes_t_);
-    // Limb directions (limb root -> terminal); pinned nodes have none.
-    auto dirs = [](const SkeletonTree& tree, const std::vector<TerminalInfo>& v, size_t n) {
-      std::vector<Eigen::Vector3d> d(n, Eigen::Vector3d::Zero());
-      for (size_t k = 0; k < v.size(); ++k) {
-        Eigen::Vector3d x = tree.position(v[k].node) - tree.position(v[k].limb_root);
-        if (x.norm() > 1e-9 * tree.D()) d[k] = x.normalized();
-      }
-      std::vector<std::vector<double>> c(n, std::vector<double>(n, 2.0));  // 2: undefined
-      for (size_t a = 0; a < n; ++a)
-        for (size_t b = 0; b < n; ++b)
-          if (d[a].squaredNorm() > 0 && d[b].squaredNorm() > 0) c[a][b] = d[a].dot(d[b]);
-      return c;
-    };
-    cs_ = dirs(S, src_, nodes_s_.size());
-    ct_ = dirs(T, tgt_, nodes_t_.size());
     os_ = std::make_unique<OrientationTable>(S, nodes_s_);
     ot_ = std::make_unique<OrientationTable>(T, nodes_t_);
 
@@ -592,13 +577,9 @@ class Search {
 
  private:
   /// Cost of the relation between pairs (i, j) and (a, b): their skeleton-geodesic distances
-  /// should agree and so should the angle between their limb directions.
+  /// (units of D) should agree.
   double relation(size_t i, size_t j, size_t a, size_t b) const {
-    double c = rho((gs_[i][a] - gt_[j][b]) / o_.sigma_geodesic);
-    const double x = cs_[i][a], y = ct_[j][b];
-    if (o_.direction_weight > 0 && x <= 1.5 && y <= 1.5)
-      c += o_.direction_weight * rho((x - y) / o_.sigma_direction);
-    return c;
+    return rho((gs_[i][a] - gt_[j][b]) / o_.sigma_geodesic);
   }
 
   /// Pairwise and orientation cost of adding pair (i, j) to the matched list m.
@@ -763,7 +744,6 @@ class Search {
   int k_max_ = 3;
   double wp_min_ = 1, wo_min_ = 1;
   std::vector<std::vector<double>> gs_, gt_, cu_;
-  std::vector<std::vector<double>> cs_, ct_;  ///< cosines between limb directions (2: none)
   std::unique_ptr<OrientationTable> os_, ot_;
   std::vector<std::vector<int>> cand_;
   std::vector<int> gsrc_, gtgt_;  ///< limb group of each free terminal

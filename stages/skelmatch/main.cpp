@@ -92,10 +92,6 @@ int main(int argc, char** argv) {
                 "Tolerance of branch vertex shares: constant part");
   app.add_param("--sigma-share-relative", opt.sigma_share_relative,
                 "Tolerance of branch vertex shares: part proportional to the share");
-  app.add_param("--direction-weight", opt.direction_weight,
-                "Weight of the limb-direction angle relation; 0 disables it");
-  app.add_param("--sigma-direction", opt.sigma_direction,
-                "Tolerance of the cosine between two limb directions");
   app.add_param("--orientation-weight", opt.orientation_weight,
                 "Weight of the left/right (triple product) term; 0 disables it");
   app.add_param("--orientation-conditioning", opt.orientation_conditioning,
@@ -121,12 +117,11 @@ int main(int argc, char** argv) {
   return app.run(argc, argv, [&]() {
     if (opt.sigma_geodesic <= 0 || opt.sigma_eccentricity <= 0 || opt.sigma_length <= 0 ||
         opt.sigma_radius <= 0 || opt.sigma_share_base <= 0 || opt.sigma_share_relative < 0 ||
-        opt.orientation_conditioning <= 0 || opt.vote_temperature <= 0 ||
-        opt.sigma_direction <= 0)
+        opt.orientation_conditioning <= 0 || opt.vote_temperature <= 0)
       throw UsageError("the sigma, conditioning and temperature parameters must be positive");
     if (opt.spur_extent < 0 || opt.spur_ratio < 0)
       throw UsageError("--spur-extent and --spur-ratio must not be negative");
-    if (opt.orientation_weight < 0 || opt.direction_weight < 0 || opt.unmatched_base < 0 || opt.unmatched_length < 0 ||
+    if (opt.orientation_weight < 0 || opt.unmatched_base < 0 || opt.unmatched_length < 0 ||
         opt.unmatched_share < 0 || opt.elector_window < 0)
       throw UsageError("weights, unmatched costs and the elector window must not be negative");
     if (opt.length_smoothing < 0) throw UsageError("--length-smoothing must not be negative");

@@ -35,11 +35,6 @@ struct SkelmatchOptions {
   /// Tolerance of the vertex share of a limb or terminal branch: base + relative * share.
   double sigma_share_base = 0.02;
   double sigma_share_relative = 0.35;
-  /// Weight and tolerance of the extrinsic relation between two matched terminals: the cosine
-  /// of the angle between their limb directions (legs roughly parallel, tail across them).
-  /// Rotation-invariant; soft, because poses bend limbs. 0 disables it.
-  double direction_weight = 1.0;
-  double sigma_direction = 0.4;
   /// Weight of the extrinsic left/right (triple product sign) term; 0 disables it.
   double orientation_weight = 2.0;
   /// |normalised triple product| at which a flipped triple costs fully (smaller: linearly less).
@@ -67,8 +62,7 @@ struct SkelmatchOptions {
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SkelmatchOptions, sigma_geodesic, sigma_eccentricity,
                                    sigma_length, spur_extent, spur_ratio, sigma_radius, sigma_share_base,
-                                   sigma_share_relative, direction_weight, sigma_direction,
-                                   orientation_weight,
+                                   sigma_share_relative, orientation_weight,
                                    orientation_conditioning, unmatched_base, unmatched_length,
                                    unmatched_share, candidates_per_terminal, max_terminals,
                                    electors, elector_window, vote_temperature, search_budget,
