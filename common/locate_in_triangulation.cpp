@@ -22,8 +22,8 @@ Eigen::Vector3d clamp_bary(Eigen::Vector3d b) {
 }  // namespace
 
 TriangleLocator::TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F,
-                                 double cells_per_triangle)
-    : uv_(uv.leftCols(2)), F_(F) {
+                                 bool convex, double cells_per_triangle)
+    : uv_(uv.leftCols(2)), F_(F), convex_(convex) {
   const int nf = static_cast<int>(F.rows());
   if (nf == 0) throw AlgorithmError("TriangleLocator: empty triangulation");
   // Adjacency across edges: edge opposite corner k is (F(f,k+1), F(f,k+2)).
@@ -108,11 +108,11 @@ Eigen::Vector3d TriangleLocator::barycentric(int f, const Eigen::Vector2d& p) co
     return u.x() * v.y() - u.y() * v.x();
   };
   const double area = cross(b - a, c - a);
-  if (!(std::abs(area) > 0)) return Eigen::Vector3d(-1, -1, -1);
+  if (!(std::abs(area) > 0)) return Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
   return Eigen::Vector3d(cross(b - p, c - p), cross(c - p, a - p), cross(a - p, b - p)) / area;
 }
 
-bool TriangleLocator::walk(const Eigen::Vector2d& p, int start, PointLocation* out) {
+int TriangleLocator::walk(const Eigen::Vector2d& p, int start, PointLocation* out) {
   int f = start, prev = -1;
   for (int step = 0; step < max_steps_; ++step) {
     ++stats_.walk_steps;
@@ -124,8 +124,9 @@ bool TriangleLocator::walk(const Eigen::Vector2d& p, int start, PointLocation* o
       out->bary = clamp_bary(b);
       out->inside = true;
       out->distance = 0;
-      return true;
+      return 1;
     }
+    if (!(m > -1e300)) return 0;  // degenerate triangle: no usable barycentric coordinates
     int next = neighbor_(f, k);
     if (next == prev) {
       // Do not step straight back: try the other negative side, if any.
@@ -138,11 +139,11 @@ bool TriangleLocator::walk(const Eigen::Vector2d& p, int start, PointLocation* o
         }
       if (k2 >= 0) next = neighbor_(f, k2);
     }
-    if (next < 0) return false;  // across the boundary (or a degenerate triangle): let the grid decide
+    if (next < 0) return -1;  // across a boundary edge
     prev = f;
     f = next;
   }
-  return false;
+  return 0;
 }
 
 bool TriangleLocator::grid_search(const Eigen::Vector2d& p, PointLocation* out) {
@@ -209,7 +210,14 @@ PointLocation TriangleLocator::closest_on_boundary(const Eigen::Vector2d& p) con
 PointLocation TriangleLocator::locate(const Eigen::Vector2d& p, int hint) {
   ++stats_.queries;
   PointLocation out;
-  if (hint >= 0 && hint < F_.rows() && walk(p, hint, &out)) return out;
+  if (hint >= 0 && hint < F_.rows()) {
+    const int r = walk(p, hint, &out);
+    if (r == 1) return out;
+    if (r == -1 && convex_) {
+      ++stats_.outside;
+      return closest_on_boundary(p);
+    }
+  }
   if (grid_search(p, &out)) return out;
   ++stats_.outside;
   return closest_on_boundary(p);

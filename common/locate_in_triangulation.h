@@ -28,9 +28,11 @@ struct LocatorStats {
 class TriangleLocator {
  public:
   /// uv: #V by 2 positions, F: #F by 3 triangles, counter-clockwise, not overlapping (a valid
-  /// embedding). Builds the triangle adjacency and a grid of about `cells_per_triangle` * #F
-  /// cells. Copies what it needs.
-  TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F,
+  /// embedding). Builds the triangle adjacency; a grid of about `cells_per_triangle` * #F cells
+  /// is built when first needed. `convex`: the triangulated domain is convex (a disk embedding
+  /// with its boundary on a circle), so a walk that leaves through a boundary edge proves the
+  /// point outside and the grid is skipped for it. Copies what it needs.
+  TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F, bool convex = false,
                   double cells_per_triangle = 1.0);
 
   /// Moves the vertices (same triangulation, still a valid embedding); the adjacency is kept
@@ -47,7 +49,8 @@ class TriangleLocator {
 
  private:
   Eigen::Vector3d barycentric(int f, const Eigen::Vector2d& p) const;
-  bool walk(const Eigen::Vector2d& p, int start, PointLocation* out);
+  // 1: found, 0: failed (step limit, degenerate triangle), -1: left through a boundary edge.
+  int walk(const Eigen::Vector2d& p, int start, PointLocation* out);
   bool grid_search(const Eigen::Vector2d& p, PointLocation* out);
   PointLocation closest_on_boundary(const Eigen::Vector2d& p) const;
   void build_grid();
@@ -61,6 +64,7 @@ class TriangleLocator {
   std::vector<int> cell_start_, cell_faces_;
   double cells_per_triangle_ = 1.0;
   bool grid_valid_ = false;
+  bool convex_ = false;
   int max_steps_ = 0;
   LocatorStats stats_;
 };

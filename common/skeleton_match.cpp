@@ -70,8 +70,10 @@ int node_id(const json& j, const std::string& path, const std::string& what, con
                                       std::to_string(static_cast<int>(s.nodes.size()) - 1) +
                                       " of the " + side + " skeleton");
   if (feature && !is_feature(s, v))
-    throw InvalidInputError(path, what + " = " + std::to_string(v) + " is not a terminal or "
-                                      "junction of the " + side + " skeleton");
+    throw InvalidInputError(path, what + " = " + std::to_string(v) +
+                                      " is not a terminal or "
+                                      "junction of the " +
+                                      side + " skeleton");
   return v;
 }
 
@@ -227,10 +229,10 @@ SkeletonMatch skeleton_match_from_json(const json& doc, const std::string& path,
     const json& j = pairs[i];
     if (!j.is_object()) throw InvalidInputError(path, what + " must be an object");
     FeaturePair p;
-    p.source = node_id(require_field(j, path, "source"), path, what + ".source", source, "source",
-                       true);
-    p.target = node_id(require_field(j, path, "target"), path, what + ".target", target, "target",
-                       true);
+    p.source =
+        node_id(require_field(j, path, "source"), path, what + ".source", source, "source", true);
+    p.target =
+        node_id(require_field(j, path, "target"), path, what + ".target", target, "target", true);
     p.confidence = get_number(require_field(j, path, "confidence"), path, what + ".confidence");
     if (p.confidence < 0 || p.confidence > 1)
       throw InvalidInputError(path, what + ".confidence must be in [0, 1]");
@@ -239,23 +241,23 @@ SkeletonMatch skeleton_match_from_json(const json& doc, const std::string& path,
       throw InvalidInputError(path, what + ".origin must be \"auto\" or \"manual\"");
     p.kind = j.value("kind", "");
     if (!used_s.insert(p.source).second)
-      throw InvalidInputError(path, what + ": source node " + std::to_string(p.source) +
-                                        " is paired twice");
+      throw InvalidInputError(
+          path, what + ": source node " + std::to_string(p.source) + " is paired twice");
     if (!used_t.insert(p.target).second)
-      throw InvalidInputError(path, what + ": target node " + std::to_string(p.target) +
-                                        " is paired twice");
+      throw InvalidInputError(
+          path, what + ": target node " + std::to_string(p.target) + " is paired twice");
     m.pairs.push_back(p);
   }
   m.unmatched_source = id_list(doc, path, "unmatched_source", source, "source");
   m.unmatched_target = id_list(doc, path, "unmatched_target", target, "target");
   for (int v : m.unmatched_source)
     if (used_s.count(v))
-      throw InvalidInputError(path, "source node " + std::to_string(v) +
-                                        " is both paired and unmatched");
+      throw InvalidInputError(path,
+                              "source node " + std::to_string(v) + " is both paired and unmatched");
   for (int v : m.unmatched_target)
     if (used_t.count(v))
-      throw InvalidInputError(path, "target node " + std::to_string(v) +
-                                        " is both paired and unmatched");
+      throw InvalidInputError(path,
+                              "target node " + std::to_string(v) + " is both paired and unmatched");
   m.unmatched_source_detail =
       unmatched_from_json(doc, path, "unmatched_source_detail", source, target, "source");
   m.unmatched_target_detail =

@@ -69,7 +69,8 @@ for t in "${targets[@]}"; do
   findings="$build/findings/$t"
   rm -rf "$findings"
   mkdir -p "$corpus" "$findings"
-  seeds="$root/tests/fuzz/seeds/$t"
+  seed_dirs=()
+  [ -d "$root/tests/fuzz/seeds/$t" ] && seed_dirs=("$root/tests/fuzz/seeds/$t")
   case "$t" in
     mesh_*) dict="$root/tests/fuzz/mesh.dict" ;;
     *) dict="$root/tests/fuzz/json.dict" ;;
@@ -81,7 +82,7 @@ for t in "${targets[@]}"; do
   # Fork mode keeps fuzzing after a crash, a timeout or an out-of-memory and records each.
   "$build/fuzz_$t" -fork="$jobs" -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
     -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
-    -artifact_prefix="$findings/" "${dict_arg[@]}" -print_final_stats=1 "$corpus" "$seeds" \
+    -artifact_prefix="$findings/" "${dict_arg[@]}" -print_final_stats=1 "$corpus" "${seed_dirs[@]}" \
     >"$log" 2>&1 || true
   after="$(find "$findings" -type f | wc -l)"
   execs="$(grep -oE 'stat::number_of_executed_units: *[0-9]+|#[0-9]+' "$log" | tail -n 1 | grep -oE '[0-9]+' || echo '?')"
@@ -101,9 +102,10 @@ if [ "$total_findings" -gt 0 ]; then
   for t in "${targets[@]}"; do
     for f in "$build/findings/$t"/*; do
       [ -f "$f" ] || continue
-      why="$(timeout 60 "$build/fuzz_$t" -timeout=10 -rss_limit_mb=2048 "$f" 2>&1 |
-        grep -m 1 -E 'xparam-fuzz:|runtime error:|ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)|SUMMARY:' ||
-        echo '(does not reproduce in a single run)')"
+      rerun="$(timeout 60 "$build/fuzz_$t" -timeout=10 -rss_limit_mb=2048 "$f" 2>&1 || true)"
+      why="$(grep -m 1 -E 'xparam-fuzz:|runtime error:|ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)' \
+        <<<"$rerun" || true)"
+      [ -n "$why" ] || why="(does not reproduce in a single run)"
       known=""
       [ -f "$root/tests/fuzz/regressions/$t/$(basename "$f")" ] && known=" (already in tests/fuzz/regressions)"
       echo "$t  $f$known"

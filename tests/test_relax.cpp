@@ -261,7 +261,8 @@ TEST(TriangleLocator, AgreesWithBruteForce) {
       F.row(f++) << a, b, d;
       F.row(f++) << a, d, c;
     }
-  TriangleLocator loc(uv, F);
+  for (bool convex : {false, true}) {
+  TriangleLocator loc(uv, F, convex);
   int hint = -1;
   for (int q = 0; q < 2000; ++q) {
     const Eigen::Vector2d p(1.1 * jitter(q, 5), 1.1 * jitter(q, 6));
@@ -279,9 +280,21 @@ TEST(TriangleLocator, AgreesWithBruteForce) {
       EXPECT_NEAR(r.distance, (p - clamped).norm(), 1e-12) << "query " << q << ": distance";
     }
     EXPECT_GE(r.bary.minCoeff(), 0) << "barycentric coordinates are clamped";
-    hint = r.face;
+    hint = q % 7 == 0 ? -1 : r.face;  // sometimes without a hint (grid)
   }
   EXPECT_GT(loc.stats().walk_steps, 0) << "walks were used";
+  EXPECT_GT(loc.stats().grid_queries, 0) << "the grid was used";
+  // Moved vertices: the same queries against a scaled copy.
+  loc.update_positions(2.0 * uv);
+  for (int q = 0; q < 200; ++q) {
+    const Eigen::Vector2d p(1.9 * jitter(q, 7), 1.9 * jitter(q, 8));
+    const PointLocation r = loc.locate(p, q % 2 ? -1 : 0);
+    Eigen::Vector2d back = Eigen::Vector2d::Zero();
+    for (int k = 0; k < 3; ++k) back += r.bary[k] * 2.0 * uv.row(F(r.face, k)).transpose();
+    EXPECT_TRUE(r.inside) << "after update_positions, query " << q;
+    EXPECT_LT((back - p).norm(), 1e-12) << "after update_positions, query " << q;
+  }
+  }
 }
 
 TEST(Relax, IdenticalCopyConvergesToIdentity) {

@@ -412,9 +412,9 @@ TEST(Skeletonize, SmallExamples) {
 }
 
 TEST(Skeletonize, SameTerminalCountInBothPoses) {
+  // The small pair only (4.3k vertices); horse0/horse5 are in DISABLED_QualityReport.
   for (const auto& [a, b] :
-       {std::pair<const char*, const char*>{"tosca/wolf0.off", "tosca/wolf1.off"},
-        {"tosca/horse0.off", "tosca/horse5.off"}}) {
+       {std::pair<const char*, const char*>{"tosca/wolf0.off", "tosca/wolf1.off"}}) {
     const std::string pa = shared_data(a), pb = shared_data(b);
     if (pa.empty() || pb.empty()) {
       std::cerr << "skipping " << a << " / " << b << " (../shared/data absent)\n";

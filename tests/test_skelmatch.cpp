@@ -140,7 +140,8 @@ Skeleton transform(const Skeleton& in, const Eigen::Matrix3d& R, double scale,
     n.radius *= scale;
     s.nodes[static_cast<size_t>(perm[i])] = n;
   }
-  for (const auto& e : in.edges) s.edges.push_back({perm[static_cast<size_t>(e[0])], perm[static_cast<size_t>(e[1])]});
+  for (const auto& e : in.edges)
+    s.edges.push_back({perm[static_cast<size_t>(e[0])], perm[static_cast<size_t>(e[1])]});
   s.vertex_node = in.vertex_node;
   for (int& v : s.vertex_node) v = perm[static_cast<size_t>(v)];
   s.mesh_vertices = in.mesh_vertices;
@@ -198,7 +199,8 @@ TEST(Skelmatch, IdentityUnderRotationScaleAndRenumbering) {
   SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr);
   const char* names[] = {"head", "lf", "rf", "lb", "rb", "j1", "j2", "tail"};
   std::vector<int> f = Q.features();
-  for (size_t i = 0; i < f.size(); ++i) expect_pair(m, f[i], perm[static_cast<size_t>(f[i])], names[i]);
+  for (size_t i = 0; i < f.size(); ++i)
+    expect_pair(m, f[i], perm[static_cast<size_t>(f[i])], names[i]);
   EXPECT_EQ(m.pairs.size(), f.size()) << pairs_str(m);
   EXPECT_TRUE(m.unmatched_source.empty());
   EXPECT_TRUE(m.unmatched_target.empty());
@@ -327,12 +329,14 @@ TEST(Skelmatch, SpuriousShortBranchIsLeftUnmatched) {
   b.s.terminals.clear();
   int mid = -1;
   for (size_t v = 0; v < b.s.nodes.size(); ++v)
-    if (std::abs(b.s.nodes[v].position.x() - 0.0) < 1e-9 && std::abs(b.s.nodes[v].position.z()) < 1e-9)
+    if (std::abs(b.s.nodes[v].position.x() - 0.0) < 1e-9 &&
+        std::abs(b.s.nodes[v].position.z()) < 1e-9)
       mid = static_cast<int>(v);
   ASSERT_GE(mid, 0);
   int horn_base = Q.head;
   for (size_t v = 0; v < b.s.nodes.size(); ++v)  // a head node two steps from the tip
-    if ((b.s.nodes[v].position - Eigen::Vector3d(1.975, 0, 0.675)).norm() < 1e-6) horn_base = static_cast<int>(v);
+    if ((b.s.nodes[v].position - Eigen::Vector3d(1.975, 0, 0.675)).norm() < 1e-6)
+      horn_base = static_cast<int>(v);
   int horn = b.chain(horn_base, {2.0, 0.05, 0.85}, 2, 0.02);
   int spur = b.chain(mid, {0.0, 0.0, 0.38}, 1, 0.03);
   Skeleton T = b.finish();
@@ -343,8 +347,10 @@ TEST(Skelmatch, SpuriousShortBranchIsLeftUnmatched) {
   expect_pair(m, Q.rf, Q.rf, "rf");
   expect_pair(m, Q.lb, Q.lb, "lb");
   expect_pair(m, Q.rb, Q.rb, "rb");
-  EXPECT_NE(std::find(m.unmatched_target.begin(), m.unmatched_target.end(), horn), m.unmatched_target.end());
-  EXPECT_NE(std::find(m.unmatched_target.begin(), m.unmatched_target.end(), spur), m.unmatched_target.end());
+  EXPECT_NE(std::find(m.unmatched_target.begin(), m.unmatched_target.end(), horn),
+            m.unmatched_target.end());
+  EXPECT_NE(std::find(m.unmatched_target.begin(), m.unmatched_target.end(), spur),
+            m.unmatched_target.end());
 }
 
 // ---- manual pairs ---------------------------------------------------------------------------
@@ -359,7 +365,8 @@ TEST(Skelmatch, ManualPairsArePinnedAndCompleted) {
   json doc = json::parse(R"({"pairs": [{"source": 0, "target": 0}], "auto_complete": true})");
   doc["pairs"][0]["source"] = Q.lf;
   doc["pairs"][0]["target"] = id(Q.rf);
-  Eigen::Vector3d tip = Q.s.nodes[static_cast<size_t>(Q.tail)].position + Eigen::Vector3d(0.01, 0.02, 0);
+  Eigen::Vector3d tip =
+      Q.s.nodes[static_cast<size_t>(Q.tail)].position + Eigen::Vector3d(0.01, 0.02, 0);
   Eigen::Vector3d ttip = 2.0 * (R * tip);
   doc["pairs"].push_back({{"source_point", {tip.x(), tip.y(), tip.z()}},
                           {"target_point", {ttip.x(), ttip.y(), ttip.z()}}});
@@ -480,8 +487,10 @@ TEST(Skelmatch, Deterministic) {
   Quadruped Q = make_quadruped();
   Skeleton T = transform(Q.s, some_rotation(), 1.0, Eigen::Vector3d::Zero(),
                          random_perm(Q.s.nodes.size(), 2));
-  std::string a = format_json(skeleton_match_to_json(run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr)));
-  std::string b = format_json(skeleton_match_to_json(run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr)));
+  std::string a =
+      format_json(skeleton_match_to_json(run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr)));
+  std::string b =
+      format_json(skeleton_match_to_json(run_skelmatch(SkelmatchOptions(), Q.s, T, nullptr)));
   EXPECT_EQ(a, b);
 }
 
@@ -539,7 +548,10 @@ TEST(SkelmatchCli, WritesAMatchAndChecksMeshes) {
   std::string t_path = write_skeleton(dir, "t.skel.json", T, std::string(64, '0'));
   std::string out = dir + "/m.json";
   std::string log;
-  ASSERT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --out " + out, &log), 0) << log;
+  ASSERT_EQ(
+      run_command(bin + " -q --source " + s_path + " --target " + t_path + " --out " + out, &log),
+      0)
+      << log;
   json doc = read_json_document(out, "match", kMatchSchemaMajor);
   SkeletonMatch m = skeleton_match_from_json(doc, out, Q.s, T);
   EXPECT_EQ(m.pairs.size(), Q.features().size());
@@ -550,19 +562,118 @@ TEST(SkelmatchCli, WritesAMatchAndChecksMeshes) {
                                 "{\"pairs\": [{\"source\": " + std::to_string(Q.head) +
                                     ", \"target_point\": [0, 0, 0]}], \"auto_complete\": true}");
   ASSERT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --manual " +
-                            pins + " --out " + out, &log), 0) << log;
+                            pins + " --out " + out,
+                        &log),
+            0)
+      << log;
   EXPECT_NE(provenance_input_hash(read_json_document(out, "match", 1), "manual"), "");
   // The target skeleton records a different mesh: exit 3 naming the skeleton.
-  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path +
-                            " --target-mesh " + cube + " --out " + out, &log), 3) << log;
+  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --target-mesh " +
+                            cube + " --out " + out,
+                        &log),
+            3)
+      << log;
   EXPECT_NE(log.find("different mesh"), std::string::npos) << log;
   // The source skeleton has no mesh hash but its vertex count differs from the cube's: exit 3.
-  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path +
-                            " --source-mesh " + cube + " --out " + out, &log), 3) << log;
+  EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --source-mesh " +
+                            cube + " --out " + out,
+                        &log),
+            3)
+      << log;
   EXPECT_NE(log.find("vertices"), std::string::npos) << log;
   // Bad manual file.
   std::string bad = write_text(dir, "bad.json", "{\"pairs\": [{\"source\": 1}]}");
   EXPECT_EQ(run_command(bin + " -q --source " + s_path + " --target " + t_path + " --manual " +
-                            bad + " --out " + out, &log), 3) << log;
+                            bad + " --out " + out,
+                        &log),
+            3)
+      << log;
   EXPECT_EQ(run_command(bin + " --source " + s_path + " --out " + out, &log), 2) << log;
 }
+
+// ---- real skeletons with ground truth -------------------------------------------------------
+
+namespace {
+
+// The terminal branch of terminal `t` and its nodes without the far end.
+std::vector<int> terminal_branch_nodes(const Skeleton& s, int t) {
+  for (const auto& b : s.branches) {
+    if (b.nodes.front() == t) return std::vector<int>(b.nodes.begin(), b.nodes.end() - 1);
+    if (b.nodes.back() == t) return std::vector<int>(b.nodes.begin() + 1, b.nodes.end());
+  }
+  return {};
+}
+
+struct ExpectedPair {
+  int source, target;
+  double share;  // fraction of the source region's vertices landing in the target's region
+  int vertices;
+};
+
+// Tosca same-class meshes share vertex indices (vertex i <-> i): each source terminal's region
+// (the vertices of the nodes of its terminal branch, via vertex_node) votes, vertex by vertex,
+// for the target terminal whose region holds the same vertex.
+std::vector<ExpectedPair> ground_truth_pairs(const Skeleton& S, const Skeleton& T) {
+  std::vector<int> t_region(T.nodes.size(), -1);
+  for (int t : T.terminals)
+    for (int v : terminal_branch_nodes(T, t)) t_region[static_cast<size_t>(v)] = t;
+  std::vector<ExpectedPair> out;
+  for (int s : S.terminals) {
+    std::vector<char> in(S.nodes.size(), 0);
+    for (int v : terminal_branch_nodes(S, s)) in[static_cast<size_t>(v)] = 1;
+    std::map<int, int> votes;
+    int n = 0;
+    for (size_t i = 0; i < S.vertex_node.size() && i < T.vertex_node.size(); ++i) {
+      if (!in[static_cast<size_t>(S.vertex_node[i])]) continue;
+      ++n;
+      int t = t_region[static_cast<size_t>(T.vertex_node[i])];
+      if (t >= 0) ++votes[t];
+    }
+    int best = -1, best_v = 0;
+    for (const auto& [t, v] : votes)
+      if (v > best_v) best = t, best_v = v;
+    if (best >= 0) out.push_back({s, best, static_cast<double>(best_v) / n, n});
+  }
+  return out;
+}
+
+void check_against_ground_truth(const std::string& a, const std::string& b) {
+  std::string ma = xparam::testing::shared_data("tosca/" + a + ".off");
+  std::string mb = xparam::testing::shared_data("tosca/" + b + ".off");
+  if (ma.empty() || mb.empty()) GTEST_SKIP() << "../shared/data/tosca is missing";
+  std::string bin = stage_binary("skeletonize");
+  if (!std::filesystem::exists(bin)) GTEST_SKIP() << "no " << bin;
+  std::string dir = temp_dir("skelmatch_gt");
+  std::string sa = dir + "/" + a + ".skel.json", sb = dir + "/" + b + ".skel.json", log;
+  ASSERT_EQ(run_command(bin + " -q --mesh " + ma + " --out " + sa + " & " + bin + " -q --mesh " +
+                            mb + " --out " + sb + "; wait",
+                        &log),
+            0)
+      << log;
+  ASSERT_TRUE(std::filesystem::exists(sa) && std::filesystem::exists(sb)) << log;
+  Skeleton S = skeleton_from_json(read_json_document(sa, "skeleton", kSkeletonSchemaMajor), sa);
+  Skeleton T = skeleton_from_json(read_json_document(sb, "skeleton", kSkeletonSchemaMajor), sb);
+  Stopwatch w;
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), S, T, nullptr);
+  std::cout << "[ " << a << " -> " << b << " ] " << S.nodes.size() << " x " << T.nodes.size()
+            << " nodes, " << S.terminals.size() << " x " << T.terminals.size() << " terminals, "
+            << w.seconds() * 1000 << " ms: " << pairs_str(m) << std::endl;
+  int checked = 0;
+  for (const ExpectedPair& e : ground_truth_pairs(S, T)) {
+    if (e.share < 0.6 || e.vertices < 20) continue;  // no clear ground truth for this terminal
+    ++checked;
+    const FeaturePair* p = find_pair(m, e.source);
+    ASSERT_NE(p, nullptr) << a << " terminal " << e.source << " is unmatched; ground truth says "
+                          << b << " terminal " << e.target << " (" << 100 * e.share << "% of "
+                          << e.vertices << " vertices)";
+    EXPECT_EQ(p->target, e.target)
+        << a << " terminal " << e.source << " matched " << p->target << "; ground truth says "
+        << e.target << " (" << 100 * e.share << "% of " << e.vertices << " vertices)";
+  }
+  EXPECT_GE(checked, 6) << "too few terminals with a clear ground truth";
+}
+
+}  // namespace
+
+TEST(SkelmatchGroundTruth, ToscaWolf0Wolf1) { check_against_ground_truth("wolf0", "wolf1"); }
+TEST(SkelmatchGroundTruth, ToscaHorse0Horse5) { check_against_ground_truth("horse0", "horse5"); }

@@ -98,7 +98,7 @@ void init_side(Side& s, const PartMesh& pm, const Eigen::MatrixXd& uv, const Eig
   // Re-solve once with w^0 so that uv is exactly the solver's fixed point (removes the
   // round-off between the stored embedding and the solution for its own weights).
   s.solver->solve(s.w, s.uv);
-  s.locator = std::make_unique<TriangleLocator>(s.uv, pm.mesh.F);
+  s.locator = std::make_unique<TriangleLocator>(s.uv, pm.mesh.F, /*convex=*/true);
   s.hint.assign(static_cast<size_t>(pm.num_vertices()), -1);
 }
 
@@ -235,7 +235,7 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     tgt.mesh = &T;
     tgt.uv = in.target_uv;
     tgt.own_points = &in.target_skeleton_points;
-    tgt.locator = std::make_unique<TriangleLocator>(tgt.uv, T.mesh.F);
+    tgt.locator = std::make_unique<TriangleLocator>(tgt.uv, T.mesh.F, /*convex=*/true);
   }
   evaluate(src, tgt);
   if (both) evaluate(tgt, src);

@@ -512,6 +512,7 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
   // 6. Topology and the open loop.
   const double diag_s = std::max(bbox_diagonal(source), 1e-300);
   const double diag_t = std::max(bbox_diagonal(target), 1e-300);
+  const double area_s = surface_area(source), area_t = surface_area(target);
   Segmentation seg;
   seg.source_vertices = source.num_vertices();
   seg.source_faces = source.num_faces();
@@ -546,6 +547,26 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
                              " vertices after boundary refinement");
       if (!r.refine_converged)
         log_warning("segment: " + where + ": boundary refinement did not converge");
+    }
+    {
+      // Diagnostic: a part's share of the surface should be similar on both meshes; a large
+      // difference usually means the skeleton match paired different body regions.
+      auto share = [](const Mesh& m, const std::vector<int>& faces) {
+        double area = 0;
+        for (int f : faces) {
+          const Eigen::Vector3d p0 = m.V.row(m.F(f, 0)).transpose();
+          const Eigen::Vector3d p1 = m.V.row(m.F(f, 1)).transpose();
+          const Eigen::Vector3d p2 = m.V.row(m.F(f, 2)).transpose();
+          area += 0.5 * (p1 - p0).cross(p2 - p0).norm();
+        }
+        return area;
+      };
+      const double fa = share(source, a.core_faces) / std::max(area_s, 1e-300);
+      const double fb = share(target, b.core_faces) / std::max(area_t, 1e-300);
+      if (std::max(fa, fb) > 3 * std::min(fa, fb))
+        log_warning("segment: part " + str(p) + " covers " + std::to_string(100 * fa) +
+                    "% of the source surface but " + std::to_string(100 * fb) +
+                    "% of the target surface: check the skeleton match there");
     }
     // The open cut: present as a loop on both sides, longest loops.
     int open_cut = -1;

@@ -699,7 +699,7 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
   for (int round = 0; round < 20; ++round) {
     st.removed_empty_nodes += remove_empty_nodes(g);
     int failed = 0;
-    st.nodes_moved_inside = fin.centre(g, &failed);
+    st.nodes_moved_inside += fin.centre(g, &failed);
     while (fin.prune_one(g)) {
       ++st.pruned_branches;
       st.removed_empty_nodes += remove_empty_nodes(g);
@@ -714,6 +714,9 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
     if (!empty) break;
   }
   view = make_view(g);
+  for (const auto& n : view.s.nodes)
+    if (n.vertices.empty())
+      log_warning("finalize_skeleton: node " + std::to_string(n.id) + " owns no surface vertex");
   Skeleton s = std::move(view.s);
   s.mesh_vertices = nv;
   s.mesh_faces = mesh.num_faces();

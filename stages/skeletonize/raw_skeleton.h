@@ -17,9 +17,9 @@ struct RawSkeleton {
   std::vector<std::array<int, 2>> edges;
   /// #V node index per surface vertex of the (repaired) mesh, every entry in [0, #N).
   std::vector<int> vertex_node;
-  /// Optional: #V contracted vertex positions (MCF); empty when the method has none. When
-  /// present finalize uses them (instead of the surface positions) to project vertices onto
-  /// their branch for the continuous coordinate.
+  /// Optional: #V contracted vertex positions (MCF: the meso-skeleton position of each vertex);
+  /// empty when the method has none. Informational: finalize_skeleton projects the surface
+  /// positions (which vary continuously) for the continuous coordinate.
   std::vector<Eigen::Vector3d> vertex_contracted;
 };
 

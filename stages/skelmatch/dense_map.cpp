@@ -10,7 +10,8 @@ namespace xparam::skelmatch {
 namespace {
 
 /// Marks the nodes of the tree spanned by `marked` nodes (all leaves of it are marked).
-std::vector<char> steiner_nodes(const SkeletonTree& tree, const std::vector<char>& marked, int root) {
+std::vector<char> steiner_nodes(const SkeletonTree& tree, const std::vector<char>& marked,
+                                int root) {
   const int n = tree.size();
   std::vector<int> parent(static_cast<size_t>(n), -1), order;
   order.reserve(static_cast<size_t>(n));

@@ -15,9 +15,9 @@ namespace xparam::skelmatch {
 
 /// The image of a branching point of the Steiner tree spanned by the paired nodes.
 struct DerivedImage {
-  int image = -1;             ///< node on the other skeleton
-  double votes = 0;           ///< share of the direction triples that agree on `image`
-  std::vector<int> anchors;   ///< the nearest paired node in each Steiner direction
+  int image = -1;            ///< node on the other skeleton
+  double votes = 0;          ///< share of the direction triples that agree on `image`
+  std::vector<int> anchors;  ///< the nearest paired node in each Steiner direction
 };
 
 /// Branching points (Steiner degree >= 3) of the tree spanned by the `from` nodes of `pairs`

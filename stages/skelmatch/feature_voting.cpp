@@ -16,19 +16,18 @@ namespace {
 /// Intrinsic descriptors of one terminal node (all scale-free).
 struct TerminalInfo {
   int node = -1;
-  double ecc = 0;        ///< vertex-weighted mean tree distance to all nodes / D
-  double dcore = 0;      ///< tree distance to the body centre / D
-  double len = 0;        ///< own terminal branch length / D
-  double share = 0;      ///< vertex share of the own terminal branch (without its far end)
-  double limb_len = 0;   ///< limb length / D (see limb_root)
-  double limb_share = 0; ///< vertex share of the limb (the part cut off at its root)
-  double logr = 0;       ///< log(mean limb radius / median radius)
+  double ecc = 0;         ///< vertex-weighted mean tree distance to all nodes / D
+  double dcore = 0;       ///< tree distance to the body centre / D
+  double len = 0;         ///< own terminal branch length / D
+  double share = 0;       ///< vertex share of the own terminal branch (without its far end)
+  double limb_len = 0;    ///< limb length / D (see limb_root)
+  double limb_share = 0;  ///< vertex share of the limb (the part cut off at its root)
+  double logr = 0;        ///< log(mean limb radius / median radius)
   bool has_radius = false;
-  double own_logr = 0;   ///< log(mean own branch radius / median radius)
+  double own_logr = 0;  ///< log(mean own branch radius / median radius)
   bool has_own_radius = false;
   int limb_root = -1;
   double unmatched_cost = 0;
-  bool significant = false;
 };
 
 /// Largest tree distance from `v` into the part of the tree behind its neighbour `w`.
@@ -130,7 +129,6 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
   }
   t.unmatched_cost = o.unmatched_base + o.unmatched_length * std::min(t.len, 0.5) +
                      o.unmatched_share * std::min(t.share, 0.3);
-  t.significant = t.len >= 0.05 || t.share >= 0.01;
   return t;
 }
 
@@ -209,7 +207,9 @@ std::vector<int> limb_groups(const SkeletonTree& tree, const std::vector<Termina
   std::vector<int> g(t.size());
   std::iota(g.begin(), g.end(), 0);
   std::function<int(int)> find = [&](int x) {
-    return g[static_cast<size_t>(x)] == x ? x : g[static_cast<size_t>(x)] = find(g[static_cast<size_t>(x)]);
+    return g[static_cast<size_t>(x)] == x
+               ? x
+               : g[static_cast<size_t>(x)] = find(g[static_cast<size_t>(x)]);
   };
   for (size_t a = 0; a < t.size(); ++a)
     for (size_t b = a + 1; b < t.size(); ++b)
@@ -259,10 +259,12 @@ class Search {
       std::vector<TerminalInfo> infos;
       for (int v : tree.skeleton().terminals)
         if (!pinned[static_cast<size_t>(v)]) infos.push_back(describe_terminal(tree, v, o));
-      std::stable_sort(infos.begin(), infos.end(), [](const TerminalInfo& a, const TerminalInfo& b) {
-        if (a.unmatched_cost != b.unmatched_cost) return a.unmatched_cost > b.unmatched_cost;
-        return a.node < b.node;
-      });
+      std::stable_sort(infos.begin(), infos.end(),
+                       [](const TerminalInfo& a, const TerminalInfo& b) {
+                         if (a.unmatched_cost != b.unmatched_cost)
+                           return a.unmatched_cost > b.unmatched_cost;
+                         return a.node < b.node;
+                       });
       if (static_cast<int>(infos.size()) > o.max_terminals)
         infos.resize(static_cast<size_t>(std::max(0, o.max_terminals)));
       return infos;
@@ -355,7 +357,8 @@ class Search {
     tsorted_.resize(nft_);
     std::iota(tsorted_.begin(), tsorted_.end(), 0);
     std::stable_sort(tsorted_.begin(), tsorted_.end(), [&](int a, int b) {
-      return tgt_[static_cast<size_t>(a)].unmatched_cost < tgt_[static_cast<size_t>(b)].unmatched_cost;
+      return tgt_[static_cast<size_t>(a)].unmatched_cost <
+             tgt_[static_cast<size_t>(b)].unmatched_cost;
     });
   }
 
@@ -379,7 +382,8 @@ class Search {
     if (electors_.empty()) return result;
     const double c0 = electors_.front().cost;
     const size_t ngs = static_cast<size_t>(*std::max_element(gsrc_.begin(), gsrc_.end()) + 1);
-    const size_t ngt = nft_ ? static_cast<size_t>(*std::max_element(gtgt_.begin(), gtgt_.end()) + 1) : 0;
+    const size_t ngt =
+        nft_ ? static_cast<size_t>(*std::max_element(gtgt_.begin(), gtgt_.end()) + 1) : 0;
     std::vector<std::vector<double>> V(nfs_, std::vector<double>(nft_ + 1, 0.0));
     std::vector<double> vtnone(nft_, 0.0);
     std::vector<std::vector<double>> G(ngs, std::vector<double>(ngt, 0.0));
@@ -395,7 +399,8 @@ class Search {
         V[i][j < 0 ? nft_ : static_cast<size_t>(j)] += w;
         if (j < 0) continue;
         tused[static_cast<size_t>(j)] = 1;
-        size_t a = static_cast<size_t>(gsrc_[i]), b = static_cast<size_t>(gtgt_[static_cast<size_t>(j)]);
+        size_t a = static_cast<size_t>(gsrc_[i]),
+               b = static_cast<size_t>(gtgt_[static_cast<size_t>(j)]);
         gs_used[a] = gt_used[b] = 1;
         gpair[a][b] = 1;
       }
@@ -417,7 +422,8 @@ class Search {
     for (size_t i = 0; i < nfs_; ++i)
       for (size_t j = 0; j < nft_; ++j)
         if (V[i][j] > 0)
-          items.push_back({G[static_cast<size_t>(gsrc_[i])][static_cast<size_t>(gtgt_[j])], V[i][j], i, j});
+          items.push_back(
+              {G[static_cast<size_t>(gsrc_[i])][static_cast<size_t>(gtgt_[j])], V[i][j], i, j});
     std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) {
       if (a.g != b.g) return a.g > b.g;
       if (a.v != b.v) return a.v > b.v;
@@ -429,14 +435,17 @@ class Search {
     for (const auto& it : items) {
       if (sdone[it.i] || tdone[it.j]) continue;
       const int a = gsrc_[it.i], b = gtgt_[it.j];
-      const bool first = gs_partner[static_cast<size_t>(a)] < 0 && gt_partner[static_cast<size_t>(b)] < 0;
+      const bool first =
+          gs_partner[static_cast<size_t>(a)] < 0 && gt_partner[static_cast<size_t>(b)] < 0;
       if (first) {
         // A new limb pair: the group vote must beat leaving either limb unmatched.
-        if (it.g < gsnone[static_cast<size_t>(a)] || it.g < gtnone[static_cast<size_t>(b)]) continue;
+        if (it.g < gsnone[static_cast<size_t>(a)] || it.g < gtnone[static_cast<size_t>(b)])
+          continue;
       } else {
         // A further member pair of an already matched limb pair (e.g. toe to toe): needs its
         // own majority.
-        if (gs_partner[static_cast<size_t>(a)] != b || gt_partner[static_cast<size_t>(b)] != a) continue;
+        if (gs_partner[static_cast<size_t>(a)] != b || gt_partner[static_cast<size_t>(b)] != a)
+          continue;
         if (it.v < V[it.i][nft_] || it.v < vtnone[it.j]) continue;
       }
       sdone[it.i] = tdone[it.j] = 1;
@@ -446,6 +455,18 @@ class Search {
       (*share)[it.i] = (first ? it.g : it.v) / wsum;
     }
     return result;
+  }
+
+  /// Weighted share of the electors that match free source terminal i to free target j.
+  double pair_share(size_t i, int j) const {
+    if (electors_.empty()) return 0;
+    double w = 0, hit = 0;
+    for (const auto& e : electors_) {
+      double x = std::exp(-(e.cost - electors_.front().cost) / std::max(1e-9, o_.vote_temperature));
+      w += x;
+      if (e.assign[i] == j) hit += x;
+    }
+    return hit / w;
   }
 
   /// Full cost of an assignment (the same as the search's incremental sum).
@@ -650,7 +671,8 @@ class Search {
     double bound = cost + lb_rest_[depth] + target_bound(depth);
     if (!electors_.empty()) bound = cost + rest_bound(depth) + target_bound(depth);
     if (!electors_.empty()) {
-      if (static_cast<int>(electors_.size()) >= o_.electors && bound > electors_.back().cost + 1e-12)
+      if (static_cast<int>(electors_.size()) >= o_.electors &&
+          bound > electors_.back().cost + 1e-12)
         return;
       if (bound > electors_.front().cost + o_.elector_window) return;
     }
@@ -659,8 +681,10 @@ class Search {
       e.terms = terms;
       std::vector<char> gt_hit(gextra_t_.size(), 0);
       for (size_t j = 0; j < nft_; ++j) {
-        if (!used_[j]) e.terms.unmatched += tgt_[j].unmatched_cost;
-        else gt_hit[static_cast<size_t>(gtgt_[j])] = 1;
+        if (!used_[j])
+          e.terms.unmatched += tgt_[j].unmatched_cost;
+        else
+          gt_hit[static_cast<size_t>(gtgt_[j])] = 1;
       }
       for (size_t b = 0; b < gextra_t_.size(); ++b)
         if (!gt_hit[b]) e.terms.unmatched += gextra_t_[b];
@@ -670,7 +694,8 @@ class Search {
       auto pos = std::lower_bound(electors_.begin(), electors_.end(), e, elector_less);
       electors_.insert(pos, std::move(e));
       if (static_cast<int>(electors_.size()) > std::max(1, o_.electors)) electors_.pop_back();
-      while (electors_.size() > 1 && electors_.back().cost > electors_.front().cost + o_.elector_window)
+      while (electors_.size() > 1 &&
+             electors_.back().cost > electors_.front().cost + o_.elector_window)
         electors_.pop_back();
       return;
     }
@@ -681,16 +706,19 @@ class Search {
     };
     std::vector<Option> options;
     const size_t g = static_cast<size_t>(gsrc_[depth]);
-    const bool twin_blocked = twin_s_[depth] >= 0 && assign_[static_cast<size_t>(twin_s_[depth])] < 0;
+    const bool twin_blocked =
+        twin_s_[depth] >= 0 && assign_[static_cast<size_t>(twin_s_[depth])] < 0;
     for (int j : cand_[depth]) {
       if (twin_blocked) break;
       if (used_[static_cast<size_t>(j)]) continue;
-      if (twin_t_[static_cast<size_t>(j)] >= 0 && !used_[static_cast<size_t>(twin_t_[static_cast<size_t>(j)])])
+      if (twin_t_[static_cast<size_t>(j)] >= 0 &&
+          !used_[static_cast<size_t>(twin_t_[static_cast<size_t>(j)])])
         continue;
       // Terminals of one limb map into one limb: toes of a foot go to toes of one foot.
       const int gt = gtgt_[static_cast<size_t>(j)];
       if (gpartner_s_[g] >= 0 && gpartner_s_[g] != gt) continue;
-      if (gpartner_t_[static_cast<size_t>(gt)] >= 0 && gpartner_t_[static_cast<size_t>(gt)] != static_cast<int>(g))
+      if (gpartner_t_[static_cast<size_t>(gt)] >= 0 &&
+          gpartner_t_[static_cast<size_t>(gt)] != static_cast<int>(g))
         continue;
       Terms t = relations(depth, static_cast<size_t>(j), matched_);
       t.unary = cu_[depth][static_cast<size_t>(j)];
@@ -746,12 +774,12 @@ class Search {
   std::vector<std::vector<double>> gs_, gt_, cu_;
   std::unique_ptr<OrientationTable> os_, ot_;
   std::vector<std::vector<int>> cand_;
-  std::vector<int> gsrc_, gtgt_;  ///< limb group of each free terminal
-  std::vector<double> gextra_s_, gextra_t_;  ///< extra cost of a wholly unmatched limb group
-  std::vector<size_t> glast_s_;              ///< last search position of each source group
-  std::vector<int> twin_s_, twin_t_;         ///< the earlier twin of each terminal, or -1
-  std::vector<int> gmatched_s_;              ///< DFS: matched members per source group
-  std::vector<int> gpartner_s_, gpartner_t_; ///< DFS: the group each group is matched into
+  std::vector<int> gsrc_, gtgt_;              ///< limb group of each free terminal
+  std::vector<double> gextra_s_, gextra_t_;   ///< extra cost of a wholly unmatched limb group
+  std::vector<size_t> glast_s_;               ///< last search position of each source group
+  std::vector<int> twin_s_, twin_t_;          ///< the earlier twin of each terminal, or -1
+  std::vector<int> gmatched_s_;               ///< DFS: matched members per source group
+  std::vector<int> gpartner_s_, gpartner_t_;  ///< DFS: the group each group is matched into
   std::vector<double> lb_rest_;
   std::vector<int> tsorted_;
   // DFS state.
@@ -777,12 +805,10 @@ TerminalMatching match_terminals(const SkelmatchOptions& options, const Skeleton
                                  const SkeletonTree& target,
                                  const std::vector<std::pair<int, int>>& pins) {
   TerminalMatching result;
-  auto best = std::make_unique<Search>(options, source, target, pins);
-  best->run();
-  log_verbose("skelmatch: search: " + std::to_string(best->expansions()) + " expansions" +
-              (best->complete() ? "" : " (budget exhausted)") + ", " +
-              std::to_string(best->electors().size()) + " electors");
-  Search& search = *best;
+  Search search(options, source, target, pins);
+  search.run();
+  log_verbose("skelmatch: search: " + std::to_string(search.expansions()) + " expansions, " +
+              std::to_string(search.electors().size()) + " electors");
   if (!search.complete())
     log_warning("skelmatch: search budget of " + std::to_string(options.search_budget) +
                 " expansions exhausted; using the best candidates found");
@@ -796,8 +822,7 @@ TerminalMatching match_terminals(const SkelmatchOptions& options, const Skeleton
     assign = search.electors().front().assign;
     terms = search.evaluate(assign);
     fallback = true;
-    std::vector<double> dummy;
-    search.vote(&dummy);
+    for (size_t i = 0; i < search.nfs(); ++i) share[i] = search.pair_share(i, assign[i]);
   }
   for (size_t i = 0; i < search.nfs(); ++i) {
     if (assign[i] < 0) continue;

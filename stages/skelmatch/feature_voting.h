@@ -1,20 +1,30 @@
 // Terminal-node correspondence by a pruned combinatorial search and voting (Au et al. 2010,
 // "Electors voting for fast automatic shape correspondence").
 //
+// Descriptors (scale-free, lengths measured on smoothed branch polylines, units of D): the
+// vertex-weighted mean geodesic distance of the terminal, its distance to the body centre, and
+// length, vertex share and radius (/ median radius) of its own terminal branch and of its limb
+// (walked towards the centre through junctions whose side subtrees are small spurs: toes,
+// fingers, ears). Terminals of one limb (same limb root, close together) form a limb group.
+//
 // Every source terminal is assigned a target terminal or "none". The cost of an assignment is
-//   sum over matched pairs of the unary cost (descriptor differences: mean geodesic distance,
-//     distance to the body centre, branch length, all / D; branch radius / median radius;
-//     branch vertex share),
-// + pairwise cost (for every two matched pairs, the difference of their skeleton-geodesic
-//     distances / D), normalised so each pair carries about the mean of its relations,
-// + orientation cost (for every three matched pairs, whether the triple product of the
-//     terminals' directions from the triple's median node has the same sign on both
-//     skeletons: the extrinsic cue that separates left from right),
-// + the cost of every unmatched terminal on either side (higher for long, heavy branches).
-// A depth-first branch-and-bound search (most important terminals first, admissible bounds)
-// keeps the best `electors` complete assignments; they vote with weight exp(-dcost / T) and
-// the final pairs are chosen greedily by votes. Pinned (manual) pairs take part in the
-// pairwise and orientation terms and are never changed.
+//   unary:       per pair, the mean squared (capped) descriptor residual, taking the best of
+//                the own-branch / limb combinations on either side,
+// + pairwise:    per pair, the mean over its relations to the other pairs of the squared
+//                difference of skeleton-geodesic distances / D,
+// + orientation: per pair, the mean over its triples of a flip cost: the triple product of
+//                the three terminals' directions from the triple's median node must have the
+//                same sign on both skeletons (the extrinsic cue that separates left from right;
+//                a mirror image flips every triple),
+// + unmatched:   every unmatched terminal (more for long, heavy branches), plus, for a limb
+//                group none of whose terminals is matched, the limb's worth beyond that.
+// The search is a depth-first branch and bound (most important terminals first, admissible
+// bounds: relation terms at their smallest possible weight); terminals of one limb group map
+// into one limb group, and of near-identical "twins" (two toes of a foot) only the first may be
+// matched alone. It keeps the best `electors` complete assignments within `elector_window` of
+// the best; they vote with weight exp(-(cost - best) / T) for limb-group pairs, and the final
+// pairs are chosen greedily by votes (inside a group pair by individual votes). Pinned (manual)
+// pairs take part in the pairwise and orientation terms and are never changed.
 #pragma once
 
 #include <utility>
@@ -22,8 +32,8 @@
 
 #include "common/json_io.h"
 #include "common/skeleton_match.h"
-#include "stages/skelmatch/skelmatch.h"
 #include "stages/skelmatch/skeleton_tree.h"
+#include "stages/skelmatch/skelmatch.h"
 
 namespace xparam::skelmatch {
 

@@ -36,11 +36,10 @@ void check_mesh(const LoadedSkeleton& skel, const std::string& skel_path,
   require_made_from(skel.doc, skel_path, "mesh", mesh_path, sha);
   LoadedMesh lm = load_mesh(mesh_path, MeshLoadOptions());
   if (lm.mesh.num_vertices() != skel.skeleton.mesh_vertices)
-    throw InvalidInputError(skel_path, "was made from a mesh with " +
-                                           std::to_string(skel.skeleton.mesh_vertices) +
-                                           " vertices, but " + mesh_path + " has " +
-                                           std::to_string(lm.mesh.num_vertices()) +
-                                           " (after repair)");
+    throw InvalidInputError(
+        skel_path, "was made from a mesh with " + std::to_string(skel.skeleton.mesh_vertices) +
+                       " vertices, but " + mesh_path + " has " +
+                       std::to_string(lm.mesh.num_vertices()) + " (after repair)");
   prov.add_input(role, mesh_path, sha);
   if (lm.report.changed()) prov.add_repair(role, lm.report.to_json());
 }
@@ -85,7 +84,8 @@ int main(int argc, char** argv) {
   app.add_param("--sigma-length", opt.sigma_length, "Tolerance of limb and branch lengths (D)");
   app.add_param("--spur-extent", opt.spur_extent,
                 "Limbs pass junctions whose side subtrees are shorter than this * D ...");
-  app.add_param("--spur-ratio", opt.spur_ratio, "... or this * the distance walked (toes, fingers)");
+  app.add_param("--spur-ratio", opt.spur_ratio,
+                "... or this * the distance walked (toes, fingers)");
   app.add_param("--sigma-radius", opt.sigma_radius,
                 "Tolerance of log(limb radius / median radius)");
   app.add_param("--sigma-share-base", opt.sigma_share_base,
@@ -127,8 +127,9 @@ int main(int argc, char** argv) {
     if (opt.length_smoothing < 0) throw UsageError("--length-smoothing must not be negative");
     if (opt.candidates_per_terminal < 1 || opt.max_terminals < 1 || opt.electors < 1 ||
         opt.search_budget < 1)
-      throw UsageError("--candidates-per-terminal, --max-terminals, --electors and "
-                       "--search-budget must be at least 1");
+      throw UsageError(
+          "--candidates-per-terminal, --max-terminals, --electors and "
+          "--search-budget must be at least 1");
 
     Provenance prov("xparam-skelmatch", json(opt));
     LoadedSkeleton src = load_skeleton(source_path);
@@ -152,9 +153,12 @@ int main(int argc, char** argv) {
     msg << match.pairs.size() << " pairs (";
     int nt = 0, nj = 0, nm = 0;
     for (const auto& p : match.pairs) {
-      if (p.origin == "manual") ++nm;
-      else if (p.kind == "terminal") ++nt;
-      else ++nj;
+      if (p.origin == "manual")
+        ++nm;
+      else if (p.kind == "terminal")
+        ++nt;
+      else
+        ++nj;
     }
     msg << nt << " terminal, " << nj << " junction, " << nm << " manual), "
         << match.unmatched_source.size() << " unmatched source / " << match.unmatched_target.size()

@@ -89,7 +89,8 @@ SkeletonTree::SkeletonTree(const Skeleton& skeleton, int smoothing) : s_(&skelet
       if (v >= 0 && v < n) w_[static_cast<size_t>(v)] += 1.0;
   } else {
     for (int v = 0; v < n; ++v)
-      w_[static_cast<size_t>(v)] = static_cast<double>(skeleton.nodes[static_cast<size_t>(v)].vertices.size());
+      w_[static_cast<size_t>(v)] =
+          static_cast<double>(skeleton.nodes[static_cast<size_t>(v)].vertices.size());
   }
   total_w_ = 0;
   for (double x : w_) total_w_ += x;
@@ -105,12 +106,14 @@ SkeletonTree::SkeletonTree(const Skeleton& skeleton, int smoothing) : s_(&skelet
     sub[static_cast<size_t>(parent_[static_cast<size_t>(v)])] += sub[static_cast<size_t>(v)];
   }
   std::vector<double> S(static_cast<size_t>(n), 0.0);
-  for (int v = 0; v < n; ++v) S[0] += w_[static_cast<size_t>(v)] * root_dist_[static_cast<size_t>(v)];
+  for (int v = 0; v < n; ++v)
+    S[0] += w_[static_cast<size_t>(v)] * root_dist_[static_cast<size_t>(v)];
   for (size_t i = 1; i < order.size(); ++i) {
     int v = order[i];
     int p = parent_[static_cast<size_t>(v)];
-    S[static_cast<size_t>(v)] = S[static_cast<size_t>(p)] +
-                                edge_len(skeleton, p, v) * (total_w_ - 2 * sub[static_cast<size_t>(v)]);
+    S[static_cast<size_t>(v)] =
+        S[static_cast<size_t>(p)] +
+        edge_len(skeleton, p, v) * (total_w_ - 2 * sub[static_cast<size_t>(v)]);
   }
   mean_dist_.resize(static_cast<size_t>(n));
   centre_ = 0;
@@ -134,7 +137,8 @@ SkeletonTree::SkeletonTree(const Skeleton& skeleton, int smoothing) : s_(&skelet
   for (const auto& nd : skeleton.nodes)
     if (nd.radius > 0 && std::isfinite(nd.radius)) radii.push_back(nd.radius);
   if (!radii.empty()) {
-    std::nth_element(radii.begin(), radii.begin() + static_cast<long>(radii.size() / 2), radii.end());
+    std::nth_element(radii.begin(), radii.begin() + static_cast<long>(radii.size() / 2),
+                     radii.end());
     median_radius_ = radii[radii.size() / 2];
   }
 
@@ -161,8 +165,10 @@ SkeletonTree::SkeletonTree(const Skeleton& skeleton, int smoothing) : s_(&skelet
 }
 
 int SkeletonTree::lca(int a, int b) const {
-  while (depth_[static_cast<size_t>(a)] > depth_[static_cast<size_t>(b)]) a = parent_[static_cast<size_t>(a)];
-  while (depth_[static_cast<size_t>(b)] > depth_[static_cast<size_t>(a)]) b = parent_[static_cast<size_t>(b)];
+  while (depth_[static_cast<size_t>(a)] > depth_[static_cast<size_t>(b)])
+    a = parent_[static_cast<size_t>(a)];
+  while (depth_[static_cast<size_t>(b)] > depth_[static_cast<size_t>(a)])
+    b = parent_[static_cast<size_t>(b)];
   while (a != b) {
     a = parent_[static_cast<size_t>(a)];
     b = parent_[static_cast<size_t>(b)];

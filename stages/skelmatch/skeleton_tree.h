@@ -26,7 +26,9 @@ class SkeletonTree {
 
   const Skeleton& skeleton() const { return *s_; }
   int size() const { return static_cast<int>(parent_.size()); }
-  const Eigen::Vector3d& position(int v) const { return s_->nodes[static_cast<size_t>(v)].position; }
+  const Eigen::Vector3d& position(int v) const {
+    return s_->nodes[static_cast<size_t>(v)].position;
+  }
 
   /// Length of the tree path between a and b.
   double distance(int a, int b) const;

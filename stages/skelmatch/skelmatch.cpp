@@ -69,8 +69,9 @@ int resolve_side(const Skeleton& s, int id, bool has_point, const Eigen::Vector3
     }
   }
   if (best < 0)
-    throw InvalidInputError(path, what + ": the " + side + " skeleton has no terminal or junction "
-                                  "to snap the point to");
+    throw InvalidInputError(path, what + ": the " + side +
+                                      " skeleton has no terminal or junction "
+                                      "to snap the point to");
   log_verbose("manual " + what + ": " + side + " point snapped to feature node " +
               std::to_string(best) + " (distance " + std::to_string(best_d) + ")");
   return best;
@@ -102,8 +103,8 @@ std::vector<std::pair<int, int>> resolve_manual(const ManualPairs& manual, const
 
 std::vector<std::pair<int, int>> as_node_pairs(const std::vector<FeaturePair>& pairs, bool swap) {
   std::vector<std::pair<int, int>> out;
-  for (const auto& p : pairs) out.push_back(swap ? std::make_pair(p.target, p.source)
-                                                 : std::make_pair(p.source, p.target));
+  for (const auto& p : pairs)
+    out.push_back(swap ? std::make_pair(p.target, p.source) : std::make_pair(p.source, p.target));
   return out;
 }
 
@@ -140,11 +141,11 @@ ManualPairs manual_pairs_from_json(const json& doc, const std::string& path) {
   for (auto it = doc.begin(); it != doc.end(); ++it)
     if (it.key() != "pairs" && it.key() != "auto_complete" && it.key() != "schema" &&
         it.key() != "comment")
-      throw InvalidInputError(path, "unknown field \"" + it.key() +
-                                        "\" (expected \"pairs\", \"auto_complete\")");
+      throw InvalidInputError(
+          path, "unknown field \"" + it.key() + "\" (expected \"pairs\", \"auto_complete\")");
   if (doc.contains("schema") && doc["schema"] != schema_tag("manual_match", 1))
-    throw InvalidInputError(path, "schema must be \"" + schema_tag("manual_match", 1) +
-                                      "\" when given");
+    throw InvalidInputError(path,
+                            "schema must be \"" + schema_tag("manual_match", 1) + "\" when given");
   const json& pairs = require_array(doc, path, "pairs");
   if (doc.contains("auto_complete")) {
     if (!doc["auto_complete"].is_boolean())
@@ -165,8 +166,8 @@ ManualPairs manual_pairs_from_json(const json& doc, const std::string& path) {
     for (const std::string side : {"source", "target"}) {
       bool has_id = p.contains(side), has_pt = p.contains(side + "_point");
       if (has_id == has_pt)
-        throw InvalidInputError(path, what + " needs exactly one of \"" + side + "\" and \"" +
-                                          side + "_point\"");
+        throw InvalidInputError(
+            path, what + " needs exactly one of \"" + side + "\" and \"" + side + "_point\"");
       int id = -1;
       Eigen::Vector3d pt = Eigen::Vector3d::Zero();
       if (has_id) {
@@ -318,17 +319,22 @@ SkeletonMatch run_skelmatch(const SkelmatchOptions& options, const Skeleton& sou
   std::sort(paired_s.begin(), paired_s.end());
   std::sort(paired_t.begin(), paired_t.end());
   for (int v : features_of(source))
-    if (!std::binary_search(paired_s.begin(), paired_s.end(), v)) match.unmatched_source.push_back(v);
+    if (!std::binary_search(paired_s.begin(), paired_s.end(), v))
+      match.unmatched_source.push_back(v);
   for (int v : features_of(target))
-    if (!std::binary_search(paired_t.begin(), paired_t.end(), v)) match.unmatched_target.push_back(v);
+    if (!std::binary_search(paired_t.begin(), paired_t.end(), v))
+      match.unmatched_target.push_back(v);
   match.unmatched_source_detail = unmatched_details(S, match.unmatched_source, paired_s, ms);
   match.unmatched_target_detail = unmatched_details(T, match.unmatched_target, paired_t, mt);
 
   int nterm = 0, njunc = 0, nman = 0;
   for (const auto& p : match.pairs) {
-    if (p.origin == "manual") ++nman;
-    else if (p.kind == "terminal") ++nterm;
-    else ++njunc;
+    if (p.origin == "manual")
+      ++nman;
+    else if (p.kind == "terminal")
+      ++nterm;
+    else
+      ++njunc;
   }
   score["matched"] = {{"manual", nman}, {"terminal", nterm}, {"junction", njunc}};
   match.score = score;

@@ -1,11 +1,13 @@
 // Stage 2 of the pipeline (thesis §3.2, second half): automatic skeleton-to-skeleton
 // correspondence. Terminal nodes are matched by a pruned combinatorial search scored by
-// intrinsic consistency (skeleton geodesics / D, branch lengths / D, radii / median radius,
-// vertex shares) plus an extrinsic orientation cue (signs of triple products) that separates
-// left from right, the best candidates vote (Au et al. 2010, "Electors voting"), junctions
-// follow from the tree structure (medians of matched terminal triples), and every node is
-// mapped onto the other skeleton by arc-length interpolation along matched paths; nodes of
-// unmatched branches take the image of the nearest node that has a correspondence.
+// intrinsic consistency (skeleton geodesics / D, limb and branch lengths / D, radii / median
+// radius, vertex shares) plus an extrinsic orientation cue (signs of triple products) that
+// separates left from right; the best candidates vote (Au et al. 2010, "Electors voting", see
+// feature_voting.h). Junctions follow from the tree structure: a branching point of the tree
+// spanned by the paired nodes maps to the median of its partners, and is paired when both
+// directions agree. Every node is then mapped onto the other skeleton by arc-length
+// interpolation along matched paths; nodes of unmatched branches take the image of the nearest
+// node that has a correspondence (their attachment point).
 #pragma once
 
 #include <Eigen/Dense>
@@ -61,8 +63,8 @@ struct SkelmatchOptions {
   int length_smoothing = 10;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SkelmatchOptions, sigma_geodesic, sigma_eccentricity,
-                                   sigma_length, spur_extent, spur_ratio, sigma_radius, sigma_share_base,
-                                   sigma_share_relative, orientation_weight,
+                                   sigma_length, spur_extent, spur_ratio, sigma_radius,
+                                   sigma_share_base, sigma_share_relative, orientation_weight,
                                    orientation_conditioning, unmatched_base, unmatched_length,
                                    unmatched_share, candidates_per_terminal, max_terminals,
                                    electors, elector_window, vote_temperature, search_budget,

@@ -47,14 +47,19 @@ target_compile_definitions(xparam_common_fuzz PUBLIC _USE_MATH_DEFINES)
 target_compile_options(xparam_common_fuzz PUBLIC ${SAN} -fsanitize=fuzzer-no-link)
 target_link_options(xparam_common_fuzz PUBLIC ${SAN})
 
+# The entry points, compiled once.
+add_library(xparam_fuzz_runner STATIC ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_runner.cpp)
+target_link_libraries(xparam_fuzz_runner PUBLIC xparam_common_fuzz)
+target_compile_definitions(xparam_fuzz_runner PRIVATE
+                           XPARAM_FUZZ_CONTEXT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/context")
+
 # One executable per target: fuzz_<target>.
 set(XPARAM_FUZZ_TARGETS mesh_off mesh_obj mesh_ply mesh_stl json_skeleton json_parts json_match
                         json_embedding json_partmap json_smoothed json_map)
 foreach(_t ${XPARAM_FUZZ_TARGETS})
   add_executable(fuzz_${_t} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_target.cpp)
-  target_link_libraries(fuzz_${_t} PRIVATE xparam_common_fuzz)
-  target_compile_definitions(fuzz_${_t} PRIVATE XPARAM_FUZZ_TARGET="${_t}"
-                             XPARAM_FUZZ_CONTEXT_DIR="${CMAKE_CURRENT_SOURCE_DIR}/context")
+  target_link_libraries(fuzz_${_t} PRIVATE xparam_fuzz_runner)
+  target_compile_definitions(fuzz_${_t} PRIVATE XPARAM_FUZZ_TARGET="${_t}")
   target_compile_options(fuzz_${_t} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${_t} PRIVATE -fsanitize=fuzzer)
 endforeach()

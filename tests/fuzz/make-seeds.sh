@@ -16,11 +16,14 @@ if [ -z "$bin" ]; then
 fi
 [ -x "$bin/xparam-reproject" ] || { echo "make-seeds: no stage executables in $bin" >&2; exit 2; }
 cmake --build "$fuzz_build" --target xparam-fuzz-make-seeds >/dev/null
-tmp="$(mktemp -d)"
-trap 'rm -rf "$tmp"' EXIT
+tmp="$(mktemp -d "${TMPDIR:-/tmp}/xparam-make-seeds.XXXXXX")"
 ASAN_OPTIONS=detect_leaks=0 "$fuzz_build/xparam-fuzz-make-seeds" "$tmp/gen"
-make -s -f "$root/Makefile.pipeline" BIN="$bin" SRC="$tmp/gen/pair/source.off" \
-  TGT="$tmp/gen/pair/target.off" OUT="$tmp/out" pipeline
+if ! make -s -f "$root/Makefile.pipeline" BIN="$bin" SRC="$tmp/gen/pair/source.off" \
+  TGT="$tmp/gen/pair/target.off" OUT="$tmp/out" pipeline; then
+  echo "make-seeds: the pipeline failed on the synthetic pair; files kept in $tmp" >&2
+  exit 1
+fi
+trap 'rm -rf "$tmp"' EXIT
 
 seeds="$root/tests/fuzz/seeds"
 ctx="$root/tests/fuzz/context"
