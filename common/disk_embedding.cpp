@@ -200,6 +200,10 @@ void DiskSolver::factorize() {
   }
   analysed_ = true;
   have_factor_ = true;
+  steps_since_refresh_ = 0;
+  solves_since_refresh_ = 0;
+  last_steps_ = 0;
+  last_worst_ = 0;
   ++stats_.factorizations;
   stats_.factor_seconds += sw.seconds();
 }
@@ -338,15 +342,24 @@ void DiskSolver::solve(const EdgeWeights& weights, Eigen::MatrixXd& uv) {
     X = lu_->solve(b_);
     stats_.solve_seconds += sw.seconds();
   } else {
-    if (!have_factor_ || last_steps_ > options_.refresh_iterations) factorize();
+    // Refresh the factor when the last solve cost more steps than the average cost per solve
+    // since the last refresh, counting the refresh itself as `refresh_cost` steps (this
+    // minimises the average cost when the steps grow as the factor ages), or when a column
+    // needed more than `refresh_iterations` steps.
+    if (!have_factor_ || last_worst_ > options_.refresh_iterations ||
+        (solves_since_refresh_ > 0 &&
+         last_steps_ * solves_since_refresh_ > options_.refresh_cost + steps_since_refresh_))
+      factorize();
     Stopwatch sw;
     X.resize(b_.rows(), 2);
     int worst = 0;
+    const long long applications_before = stats_.preconditioner_applications;
     for (int c = 0; c < 2; ++c) {
       Eigen::VectorXd x(b_.rows());
       for (size_t r = 0; r < interior_.size(); ++r)
         x[static_cast<Eigen::Index>(r)] = uv(interior_[r], c);
       if (!x.allFinite()) x.setZero();
+      const Eigen::VectorXd x0 = x;
       int steps = 0;
       bool ok = iterate(c, x, &steps);
       stats_.iterations += steps;
@@ -354,7 +367,7 @@ void DiskSolver::solve(const EdgeWeights& weights, Eigen::MatrixXd& uv) {
         // The factor was too stale: refresh it (now an exact inverse) and retry from scratch.
         stats_.solve_seconds += sw.seconds();
         factorize();
-        x.setZero();
+        x = x0;
         int more = 0;
         ok = iterate(c, x, &more);
         stats_.iterations += more;
@@ -371,7 +384,11 @@ void DiskSolver::solve(const EdgeWeights& weights, Eigen::MatrixXd& uv) {
       worst = std::max(worst, steps);
       X.col(c) = x;
     }
-    last_steps_ = worst;
+    last_worst_ = worst;
+    // Counted in preconditioner solves (BiCGSTAB needs two per step, GMRES one).
+    last_steps_ = static_cast<int>(stats_.preconditioner_applications - applications_before);
+    steps_since_refresh_ += last_steps_;
+    ++solves_since_refresh_;
     stats_.solve_seconds += sw.seconds();
   }
   if (!X.allFinite()) throw AlgorithmError("DiskSolver: the solution is not finite");

@@ -36,9 +36,9 @@ enum class DiskSolverKind {
   /// Eigen SparseLU with COLAMD ordering: pattern analysed once, numeric LU every solve. Exact.
   kSparseLU,
   /// Restarted GMRES(20) warm-started from the current positions, right-preconditioned by the
-  /// SparseLU factor of an earlier system; the factor is refreshed when a solve needed more
-  /// than `refresh_iterations` steps or failed. Converged to `tolerance`. The default: fewest
-  /// factorizations + preconditioner solves in the measurements (see relax.h).
+  /// SparseLU factor of an earlier system; the factor is refreshed by the rule of
+  /// `refresh_cost` / `refresh_iterations`, or when a solve fails. Converged to `tolerance`.
+  /// The default: the least work in the measurements (see stages/relax/relax.h).
   kGmresStaleLU,
   /// The same with BiCGSTAB (two preconditioner solves per step).
   kBiCGSTABStaleLU,
@@ -56,8 +56,13 @@ struct DiskSolverOptions {
   /// Relative residual |b - A u| / |b| at which an iterative solve stops (checked on the true
   /// residual).
   double tolerance = 1e-10;
-  /// Iterative kinds: refactorise when the previous solve needed more steps than this.
-  int refresh_iterations = 8;
+  /// Iterative kinds: the cost of a refactorisation in preconditioner solves (measured: a
+  /// SparseLU factorization of these systems costs 30-40 of its triangular solves at 4k-9k
+  /// unknowns). The factor is refreshed when the last solve took more preconditioner solves
+  /// than the average since the last refresh, this cost included.
+  double refresh_cost = 32;
+  /// Iterative kinds: refactorise anyway when a coordinate needed more steps than this.
+  int refresh_iterations = 20;
   /// Iterative kinds: give up (refactorise, retry, then solve directly with LU) after this
   /// many steps.
   int max_iterations = 200;
@@ -118,7 +123,10 @@ class DiskSolver {
   std::unique_ptr<Ldlt> ldlt_;
   bool analysed_ = false;
   bool have_factor_ = false;
-  int last_steps_ = 0;
+  int last_steps_ = 0;           // preconditioner solves of the last solve (both columns)
+  int last_worst_ = 0;           // steps of its slower column
+  long long steps_since_refresh_ = 0;
+  int solves_since_refresh_ = 0;
   DiskSolverStats stats_;
 };
 

@@ -81,7 +81,7 @@ for t in "${targets[@]}"; do
   echo "fuzz: $t for ${secs}s ..."
   # Fork mode keeps fuzzing after a crash, a timeout or an out-of-memory and records each.
   "$build/fuzz_$t" -fork="$jobs" -ignore_crashes=1 -ignore_timeouts=1 -ignore_ooms=1 \
-    -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+    -max_total_time="$secs" -timeout=10 -rss_limit_mb=2048 -max_len=131072 \
     -artifact_prefix="$findings/" "${dict_arg[@]}" -print_final_stats=1 "$corpus" "${seed_dirs[@]}" \
     >"$log" 2>&1 || true
   after="$(find "$findings" -type f | wc -l)"
@@ -95,27 +95,39 @@ echo
 echo "== fuzz summary (${secs}s per target) =="
 printf '%s\n' "${summary[@]}"
 
-# --- findings: re-run each once and print its first diagnostic line -----------------------------------
+# --- findings: re-run each once, print its first diagnostic line, group alike ones ------------------
 if [ "$total_findings" -gt 0 ]; then
   echo
   echo "== findings (input file: first diagnostic) =="
+  groups="$build/findings/groups.tsv"
+  : > "$groups"
   for t in "${targets[@]}"; do
     for f in "$build/findings/$t"/*; do
       [ -f "$f" ] || continue
       rerun="$(timeout 60 "$build/fuzz_$t" -timeout=10 -rss_limit_mb=2048 "$f" 2>&1 || true)"
-      why="$(grep -m 1 -E 'xparam-fuzz:|runtime error:|ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)' \
+      why="$(grep -a -m 1 -E 'xparam-fuzz:|runtime error:|ERROR: (AddressSanitizer|LeakSanitizer|libFuzzer)' \
         <<<"$rerun" || true)"
       [ -n "$why" ] || why="(does not reproduce in a single run)"
+      # Where (first frame in our code) helps to tell crashes in different places apart.
+      where="$(grep -a -m 1 -oE 'in xparam::[^ (]+|/work/[^ ]*common/[a-z_]+\.(cpp|h):[0-9]+' <<<"$rerun" || true)"
       known=""
       [ -f "$root/tests/fuzz/regressions/$t/$(basename "$f")" ] && known=" (already in tests/fuzz/regressions)"
       echo "$t  $f$known"
-      echo "    $why"
+      echo "    $why${where:+  [$where]}"
+      norm="$(sed -E "s/==[0-9]+==//; s/'[^']*'/'...'/g; s/0x[0-9a-f]+/0x.../g; s/[0-9]+ bytes/N bytes/; s/timeout after [0-9]+/timeout after N/" <<<"$why")"
+      printf '%s\t%s\t%s\n' "$t" "$norm${where:+  [$where]}" "$f" >> "$groups"
       if [ "${XPARAM_FUZZ_RECORD:-0}" = 1 ]; then
         mkdir -p "$root/tests/fuzz/regressions/$t"
         cp -n "$f" "$root/tests/fuzz/regressions/$t/$(basename "$f")"
       fi
     done
   done
+  echo
+  echo "== distinct findings (count, target, diagnostic, one example) =="
+  sort -t $'\t' -k1,2 "$groups" | awk -F '\t' '
+    { key = $1 "\t" $2; if (!(key in n)) { order[++k] = key; ex[key] = $3 } n[key]++ }
+    END { for (i = 1; i <= k; i++) { split(order[i], a, "\t");
+            printf "%4d  %-14s %s\n        e.g. %s\n", n[order[i]], a[1], a[2], ex[order[i]] } }'
   echo
   echo "Reproduce one: $build/fuzz_<target> <file>   (logs: $build/fuzz-<target>.log)"
   exit 1

@@ -302,13 +302,17 @@ TEST(Relax, IdenticalCopyConvergesToIdentity) {
   Problem p = make_problem(m, m, ShapeTransform());
   std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   const double h = mean_edge_length(m);
+  // Iterate for real (not stopped by the energy rule, which would return the initial state).
+  RelaxOptions o;
+  o.max_iterations = 30;
+  o.patience = 1000;
   for (size_t k = 0; k < in.size(); ++k) {
     RelaxTrace trace;
-    PartMap pm = relax_part(RelaxOptions(), in[k], "part " + std::to_string(k), &trace);
-    if (std::getenv("XPARAM_TRACE"))
-      for (size_t it = 0; it < trace.energy.size(); ++it)
-        std::cerr << it << " em " << trace.mapping_error[it] << " l2 " << trace.stretch[it] << " E "
-                  << trace.energy[it] << " disp " << trace.max_displacement[it] << "\n";
+    PartMap pm = relax_part(o, in[k], "part " + std::to_string(k), &trace);
+    EXPECT_EQ(pm.stats.iterations, 30) << "part " << k << ": all iterations run";
+    for (size_t it = 0; it < trace.mapping_error.size(); ++it)
+      EXPECT_LT(trace.mapping_error[it], 1e-9) << "part " << k << ": mapping error in iteration " << it;
+    EXPECT_GT(trace.max_displacement.back(), 0) << "part " << k << ": the disks do move";
     for (size_t it = 0; it < trace.flips.size(); ++it)
       EXPECT_EQ(trace.flips[it], 0) << "part " << k << ": flips after solve " << it;
     EXPECT_LT(pm.stats.mapping_error_initial, 1e-9) << "part " << k << ": identical copies start at the identity";
@@ -317,9 +321,6 @@ TEST(Relax, IdenticalCopyConvergesToIdentity) {
     EXPECT_LT(mean, 0.25 * h) << "part " << k << ": mean distance of images from the identity";
     EXPECT_LT(mx, 1.5 * h) << "part " << k << ": max distance of images from the identity";
     EXPECT_EQ(pm.stats.flipped + pm.stats.degenerate, 0) << "part " << k << ": final flips";
-    std::cerr << "part " << k << ": " << pm.stats.iterations << " iterations (" << pm.stats.stop_reason
-              << "), mapping error " << pm.stats.mapping_error_final << ", image error mean "
-              << mean / h << " max " << mx / h << " edge lengths\n";
   }
 }
 
@@ -330,15 +331,17 @@ TEST(Relax, RotatedScaledCopyConvergesToTheSimilarity) {
   tr.scale = 0.6;
   tr.translation = Eigen::Vector3d(1, 2, -3);
   Problem p = make_problem(m, m, tr);
-  PartMapSet maps = run_relax(RelaxOptions(), p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  RelaxOptions o;
+  o.max_iterations = 30;
+  o.patience = 1000;
+  PartMapSet maps = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   const double h = mean_edge_length(m) * tr.scale;
-  if (std::getenv("XPARAM_TRACE")) {
-    std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  for (size_t k = 0; k < in.size(); ++k) {
     RelaxTrace trace;
-    relax_part(RelaxOptions(), in[1], "part 1", &trace);
-    for (size_t it = 0; it < trace.energy.size(); ++it)
-      std::cerr << it << " em " << trace.mapping_error[it] << " l2 " << trace.stretch[it] << " E "
-                << trace.energy[it] << " disp " << trace.max_displacement[it] << "\n";
+    relax_part(o, in[k], "part " + std::to_string(k), &trace);
+    EXPECT_EQ(trace.mapping_error.size(), 31u) << "part " << k << ": 30 iterations run";
+    EXPECT_LT(trace.mapping_error.back(), 1e-6) << "part " << k << ": still the similarity after 30 iterations";
   }
   for (const auto& pm : maps.parts) {
     const auto [mean, mx] = image_error(p, pm);
@@ -537,35 +540,43 @@ TEST(RelaxCli, RunsEndToEndAndChecksProvenance) {
   EXPECT_NE(out.find("embed.json"), std::string::npos) << "the message names the embedding: " << out;
 }
 
-// Timing on larger capsules: XPARAM_BENCH_EDGE=0.02 (about 15k vertices) or 0.008 (100k).
+// Timing on larger capsules: XPARAM_BENCH_EDGE=0.02 (about 17k vertices) or 0.0075 (120k);
+// the target is meshed with a 10% longer edge (a different triangulation, so the relaxation has
+// work to do). XPARAM_BENCH_SOLVER picks one solver (default: all).
 // Run with --gtest_also_run_disabled_tests --gtest_filter='*Bench*'.
 TEST(Relax, DISABLED_Bench) {
   const char* e = std::getenv("XPARAM_BENCH_EDGE");
   const double edge = e ? std::atof(e) : 0.02;
   const char* sv = std::getenv("XPARAM_BENCH_SOLVER");
+  Stopwatch sw;
   CapsuleOptions co;
   co.mesh.edge_length = edge;
   co.mesh.remesh_iterations = 3;
-  Stopwatch sw;
   SyntheticShape s = make_capsule(co);
-  std::cerr << "capsule: " << s.mesh.num_vertices() << " vertices (" << sw.seconds() << " s)\n";
-  Problem p = make_problem(s.mesh, s.mesh, ShapeTransform());
+  co.mesh.edge_length = 1.1 * edge;
+  SyntheticShape t = make_capsule(co);
+  std::cerr << "capsules: " << s.mesh.num_vertices() << " and " << t.mesh.num_vertices()
+            << " vertices (" << sw.seconds() << " s)\n";
+  Stopwatch se;
+  Problem p = make_problem(s.mesh, t.mesh, ShapeTransform());
+  std::cerr << "embed: " << se.seconds() << " s\n";
   for (std::string solver : {"lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt"}) {
     if (sv && solver != sv) continue;
     RelaxOptions o;
     o.solver = solver;
-    Stopwatch t;
+    Stopwatch tt;
     PartMapSet maps = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
-    const double total = t.seconds();
-    std::cerr << solver << ": relax " << total << " s;";
+    const double total = tt.seconds();
+    std::cerr << solver << ": relax " << total << " s wall;";
     for (const auto& pm : maps.parts) std::cerr << " part " << pm.id << " " << pm.stats.iterations << " it";
     std::cerr << "\n";
     std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
     RelaxTrace tr;
     relax_part(o, in[0], "part 0", &tr);
-    std::cerr << "  part 0 (" << in[0].source.num_vertices() << " vertices): total " << tr.seconds_total
-              << " s, solve " << tr.seconds_solve << " s, locate " << tr.seconds_locate << " s, "
-              << tr.factorizations << " factorizations, " << tr.solver_iterations << " BiCGSTAB steps\n";
+    std::cerr << "  part 0 (" << in[0].source.num_vertices() << " + " << in[0].target.num_vertices()
+              << " vertices) alone: " << tr.seconds_total << " s, solve " << tr.seconds_solve
+              << " s, locate " << tr.seconds_locate << " s, " << tr.factorizations
+              << " factorizations, " << tr.solver_iterations << " Krylov steps\n";
   }
 }
 

@@ -677,3 +677,89 @@ void check_against_ground_truth(const std::string& a, const std::string& b) {
 
 TEST(SkelmatchGroundTruth, ToscaWolf0Wolf1) { check_against_ground_truth("wolf0", "wolf1"); }
 TEST(SkelmatchGroundTruth, ToscaHorse0Horse5) { check_against_ground_truth("horse0", "horse5"); }
+
+// ---- degenerate skeletons -------------------------------------------------------------------
+
+TEST(Skelmatch, DISABLED_DegenerateSkeletons) {
+  Quadruped Q = make_quadruped();
+  // A single node.
+  Builder one;
+  one.add({0, 0, 0}, 0.1);
+  Skeleton single = one.finish();
+  // A path (two terminals, no junction).
+  Builder pb;
+  int p0 = pb.add({0, 0, 0}, 0.1);
+  int p1 = pb.chain(p0, {1, 0, 0}, 10, 0.1);
+  Skeleton path = pb.finish();
+  // A pure cycle (no features).
+  Builder cb;
+  int c0 = cb.add({1, 0, 0}, 0.1), prev = c0;
+  for (int k = 1; k < 12; ++k) {
+    int v = cb.add({std::cos(k * M_PI / 6), std::sin(k * M_PI / 6), 0}, 0.1);
+    cb.s.edges.push_back({prev, v});
+    prev = v;
+  }
+  cb.s.edges.push_back({prev, c0});
+  Skeleton cycle = cb.finish();
+  // The quadruped with a loop between its legs (a skeleton with a cycle).
+  Builder lb;
+  lb.s = Q.s;
+  lb.s.edges.push_back({Q.lf, Q.rf});
+  lb.s.terminals.clear();
+  Skeleton looped = lb.finish();
+  const std::vector<std::pair<std::string, const Skeleton*>> all = {{"single", &single},
+                                                                    {"path", &path},
+                                                                    {"cycle", &cycle},
+                                                                    {"looped", &looped},
+                                                                    {"quadruped", &Q.s}};
+  for (const auto& [na, a] : all)
+    for (const auto& [nb, b] : all) {
+      SCOPED_TRACE(na + " -> " + nb);
+      SkeletonMatch m;
+      ASSERT_NO_THROW(m = run_skelmatch(SkelmatchOptions(), *a, *b, nullptr));
+      ASSERT_EQ(m.source_to_target.size(), a->nodes.size());
+      ASSERT_EQ(m.target_to_source.size(), b->nodes.size());
+      for (const auto& x : m.source_to_target) {
+        ASSERT_GE(x.branch, 0);
+        ASSERT_LT(x.branch, static_cast<int>(b->branches.size()));
+        ASSERT_TRUE(x.point.allFinite());
+      }
+      // The document round-trips.
+      ASSERT_NO_THROW(skeleton_match_from_json(skeleton_match_to_json(m), "m.json", *a, *b));
+    }
+  // A path against itself: both ends matched, in order (the arc-length map is the identity).
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), path, path, nullptr);
+  EXPECT_EQ(m.pairs.size(), 2u) << pairs_str(m);
+  for (size_t v = 0; v < path.nodes.size(); ++v) {
+    const Eigen::Vector3d& q = m.source_to_target[v].point;
+    const Eigen::Vector3d& pv = path.nodes[v].position;
+    EXPECT_TRUE((q - pv).norm() < 1e-9 || (q - (path.nodes[static_cast<size_t>(p0)].position +
+                                                path.nodes[static_cast<size_t>(p1)].position - pv))
+                                                  .norm() < 1e-9)
+        << "node " << v;
+  }
+  // A disconnected skeleton is refused with the file name.
+  Builder db;
+  db.add({0, 0, 0}, 0.1);
+  db.add({1, 0, 0}, 0.1);
+  Skeleton two = db.finish();
+  EXPECT_THROW(validate_skeleton_for_matching(two, "two.skel.json"), InvalidInputError);
+}
+
+TEST(Skelmatch, PinnedJunctionIsKept) {
+  Quadruped Q = make_quadruped();
+  std::vector<int> perm = random_perm(Q.s.nodes.size(), 23);
+  auto id = [&](int v) { return perm[static_cast<size_t>(v)]; };
+  Skeleton T = transform(Q.s, some_rotation(), 1.5, Eigen::Vector3d::Zero(), perm);
+  json doc = {{"pairs", json::array({{{"source", Q.j2}, {"target", id(Q.j2)}}})}};
+  ManualPairs manual = manual_pairs_from_json(doc, "pins.json");
+  SkeletonMatch m = run_skelmatch(SkelmatchOptions(), Q.s, T, &manual);
+  const FeaturePair* p = find_pair(m, Q.j2);
+  ASSERT_NE(p, nullptr);
+  EXPECT_EQ(p->origin, "manual");
+  EXPECT_EQ(p->kind, "junction");
+  const char* names[] = {"head", "lf", "rf", "lb", "rb", "j1", "j2", "tail"};
+  std::vector<int> f = Q.features();
+  for (size_t i = 0; i < f.size(); ++i) expect_pair(m, f[i], id(f[i]), names[i]);
+  EXPECT_EQ(m.pairs.size(), f.size()) << pairs_str(m);
+}

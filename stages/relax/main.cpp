@@ -37,12 +37,19 @@ int main(int argc, char** argv) {
   app.add_param("--mapping-weight", o.mapping_weight, "w_m: weight of the mapping error (eq. 3.8)");
   app.add_param("--stretch-weight", o.stretch_weight,
                 "w_s: weight of the stretch error (eq. 3.8), a little above w_m by default");
+  app.add_param("--step", o.step,
+                "Exponent of the reweighting factor (1: eq. 3.8 as printed, which oscillates)");
+  app.add_flag_param("--relax-target,!--no-relax-target", o.relax_target,
+                     "Relax the target disk too, symmetrically (else it stays as embedded)");
   app.add_param("--max-iterations", o.max_iterations, "Iteration cap per part");
   app.add_param("--displacement-tolerance", o.displacement_tolerance,
                 "Converged when the largest vertex move of an iteration is below this (unit "
                 "disk) and ...");
   app.add_param("--energy-tolerance", o.energy_tolerance,
                 "... the relative energy change is below this");
+  app.add_param("--patience", o.patience,
+                "Stop when the energy has not improved for this many iterations (the "
+                "lowest-energy state is written)");
   app.add_param("--weight-floor", o.weight_floor,
                 "Smallest weight kept, as a fraction of the largest weight of its row");
   app.add_param("--solver", o.solver, "Linear solver: lu, gmres-lu, bicgstab-lu or gmres-ldlt");
@@ -53,6 +60,8 @@ int main(int argc, char** argv) {
         !(o.mapping_weight + o.stretch_weight > 0))
       throw UsageError("--mapping-weight and --stretch-weight must be >= 0, not both 0");
     if (o.max_iterations < 0) throw UsageError("--max-iterations must be >= 0");
+    if (!(o.step > 0) || !(o.step <= 1)) throw UsageError("--step must be in (0, 1]");
+    if (o.patience < 1) throw UsageError("--patience must be >= 1");
     if (!(o.weight_floor > 0) || !(o.weight_floor < 1))
       throw UsageError("--weight-floor must be in (0, 1)");
     if (o.threads < 1) throw UsageError("--threads must be >= 1");

@@ -25,11 +25,16 @@
 // only the source moves it away from an identical target: on a 1000-vertex capsule half
 // against an identical copy the one-sided relaxation drifted to a mean image error of 0.3-3.4
 // edge lengths (depending on `step`); relaxing both keeps the identity exactly, and a rotated
-// and scaled copy to round-off.
+// and scaled copy to round-off. Against ground truth (TOSCA, vertex i <-> i), mean image error
+// in % of the target's bounding-box diagonal, embedding only / one-sided / both:
+// wolf0->wolf1 0.78 / 0.97 / 0.62, horse0->horse5 2.17 / 2.53 / 1.62: relaxing only the source
+// made the maps worse than no relaxation at all.
 //
 // Why step < 1: eq. 3.8 is an integral controller on the weights; with step = 1 it oscillated
 // with period 2 after ~30 iterations on that capsule half (vertices jumping by 0.1 disk radius
-// between iterations, the stretch rising from 1.40 to 1.85). step = 0.25 is stable there.
+// between iterations, the stretch rising from 1.40 to 1.85); 0.25 and 0.5 are stable there.
+// 0.5 reaches the energy minimum in about half the iterations of 0.25 with the same accuracy
+// on wolf and horse (0.62 and 1.62 % above).
 //
 // Energy (for the stop rule and the report), per disk: E = w_m * mean_i e_i +
 // w_s * mean_i sigma_i / M_0 over the real vertices, e_i = |p1_i - p2_i| / D the mapping error
@@ -41,7 +46,8 @@
 // energy. Why the last two: the reweighting does not settle; the stretch term keeps acting like
 // continued YBS iterations, and on a capsule half against a differently meshed copy the
 // mapping error and the true image error both reached their minimum after 5-20 iterations
-// (step 0.25) and then grew again (the energy minimum falls in that range). An iteration that
+// (step 0.25) and then grew again (the energy minimum falls in that range); on wolf and horse
+// patience 3, 5 and 10 gave the same accuracy. An iteration that
 // folds a disk (impossible in exact arithmetic: positive weights, convex boundary) is undone
 // and ends the relaxation.
 #pragma once
@@ -67,7 +73,7 @@ struct RelaxOptions {
   /// (the mapping error has no orientation information).
   double stretch_weight = 1.2;
   /// Exponent of the reweighting factor (1: eq. 3.8 as printed, which oscillates; see above).
-  double step = 0.25;
+  double step = 0.5;
   /// Relax the target disk too, symmetrically (see above); false: the target stays as embedded.
   bool relax_target = true;
   /// Iteration cap.
@@ -79,7 +85,7 @@ struct RelaxOptions {
   double energy_tolerance = 1e-4;
   /// Stop when the energy has not gone below its best value for this many iterations; the
   /// state with the lowest energy is the result.
-  int patience = 5;
+  int patience = 3;
   /// Every updated weight is kept at least this fraction of the largest weight of its row, so
   /// that repeated reweighting cannot underflow a weight to zero.
   double weight_floor = 1e-12;

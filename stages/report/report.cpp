@@ -474,8 +474,8 @@ DiskFigure disk_figure(const EmbeddedPart& ep, const PartMap& pm, const ReportOp
 const char* kStyle = R"(body{font-family:sans-serif;margin:24px;max-width:1240px;color:#222}
 h1{font-size:1.5em}h2{font-size:1.2em;margin-top:2em;border-bottom:1px solid #ccc}
 h3{font-size:1.0em}img{max-width:100%;height:auto;border:1px solid #ddd}
-table{border-collapse:collapse;margin:6px 0 14px 0;font-size:0.88em}
-th,td{border:1px solid #ccc;padding:3px 7px;text-align:left;vertical-align:top}
+table{border-collapse:collapse;margin:6px 0 14px 0;font-size:0.88em;max-width:100%}
+th,td{border:1px solid #ccc;padding:3px 7px;text-align:left;vertical-align:top;overflow-wrap:anywhere}
 th{background:#f3f3f3;font-weight:600}td.n{text-align:right;font-family:monospace}
 table.kv th{min-width:14em}p.note{color:#666;font-size:0.9em}nav a{margin-right:1em}
 .swatch{display:inline-block;width:1em;height:1em;border:1px solid #888;vertical-align:middle}

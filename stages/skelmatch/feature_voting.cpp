@@ -381,9 +381,7 @@ class Search {
     share->assign(nfs_, 0.0);
     if (electors_.empty()) return result;
     const double c0 = electors_.front().cost;
-    const size_t ngs = static_cast<size_t>(*std::max_element(gsrc_.begin(), gsrc_.end()) + 1);
-    const size_t ngt =
-        nft_ ? static_cast<size_t>(*std::max_element(gtgt_.begin(), gtgt_.end()) + 1) : 0;
+    const size_t ngs = gextra_s_.size(), ngt = gextra_t_.size();  // group counts
     std::vector<std::vector<double>> V(nfs_, std::vector<double>(nft_ + 1, 0.0));
     std::vector<double> vtnone(nft_, 0.0);
     std::vector<std::vector<double>> G(ngs, std::vector<double>(ngt, 0.0));

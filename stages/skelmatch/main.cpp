@@ -32,9 +32,9 @@ LoadedSkeleton load_skeleton(const std::string& path) {
 // Checks that `skel` (read from skel_path) was computed on the mesh at mesh_path.
 void check_mesh(const LoadedSkeleton& skel, const std::string& skel_path,
                 const std::string& mesh_path, const std::string& role, Provenance& prov) {
-  const std::string sha = sha256_file(mesh_path);
-  require_made_from(skel.doc, skel_path, "mesh", mesh_path, sha);
   LoadedMesh lm = load_mesh(mesh_path, MeshLoadOptions());
+  const std::string sha = lm.sha256.empty() ? sha256_file(mesh_path) : lm.sha256;
+  require_made_from(skel.doc, skel_path, "mesh", mesh_path, sha);
   if (lm.mesh.num_vertices() != skel.skeleton.mesh_vertices)
     throw InvalidInputError(
         skel_path, "was made from a mesh with " + std::to_string(skel.skeleton.mesh_vertices) +

@@ -263,10 +263,9 @@ SkeletonMatch run_skelmatch(const SkelmatchOptions& options, const Skeleton& sou
   if (auto_complete) {
     std::vector<std::pair<int, int>> fwd = as_node_pairs(match.pairs, false);
     std::vector<std::pair<int, int>> bwd = as_node_pairs(match.pairs, true);
-    std::map<int, double> conf_s, conf_t;
+    std::map<int, double> conf_s;
     for (const auto& p : match.pairs) {
       conf_s[p.source] = p.confidence;
-      conf_t[p.target] = p.confidence;
     }
     auto ds = skelmatch::derive_branch_images(S, T, fwd);
     auto dt = skelmatch::derive_branch_images(T, S, bwd);

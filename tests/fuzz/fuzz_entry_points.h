@@ -59,10 +59,10 @@ inline const FuzzContext& fuzz_context(const std::string& dir = "") {
   if (d.empty()) throw std::runtime_error("fuzz_context: no context folder given");
   auto c = std::make_unique<FuzzContext>();
   const std::string ss = d + "/source.skel.json", ts = d + "/target.skel.json";
-  c->source_skeleton =
-      parse_fields(ss, [&] { return skeleton_from_json(read_json_document(ss, "skeleton", 1), ss); });
-  c->target_skeleton =
-      parse_fields(ts, [&] { return skeleton_from_json(read_json_document(ts, "skeleton", 1), ts); });
+  c->source_skeleton = parse_fields(
+      ss, [&] { return skeleton_from_json(read_json_document(ss, "skeleton", 1), ss); });
+  c->target_skeleton = parse_fields(
+      ts, [&] { return skeleton_from_json(read_json_document(ts, "skeleton", 1), ts); });
   c->source_vertices = load_mesh(d + "/source.off").mesh.num_vertices();
   c->target_mesh = load_mesh(d + "/target.off").mesh;
   ctx = std::move(c);
@@ -72,9 +72,10 @@ inline const FuzzContext& fuzz_context(const std::string& dir = "") {
 /// Names of the targets: mesh_off, mesh_obj, mesh_ply, mesh_stl, json_skeleton, json_parts,
 /// json_match, json_embedding, json_partmap, json_smoothed, json_map.
 inline const std::vector<std::string>& fuzz_target_names() {
-  static const std::vector<std::string> names = {
-      "mesh_off",      "mesh_obj",       "mesh_ply",     "mesh_stl",      "json_skeleton", "json_parts",
-      "json_match",    "json_embedding", "json_partmap", "json_smoothed", "json_map"};
+  static const std::vector<std::string> names = {"mesh_off",      "mesh_obj",       "mesh_ply",
+                                                 "mesh_stl",      "json_skeleton",  "json_parts",
+                                                 "json_match",    "json_embedding", "json_partmap",
+                                                 "json_smoothed", "json_map"};
   return names;
 }
 
@@ -92,7 +93,8 @@ inline const std::string& temp_dir() {
     static struct Cleanup {
       std::string d;
       ~Cleanup() {
-        for (const char* ext : {"off", "obj", "ply", "stl"}) std::remove((d + "/input." + ext).c_str());
+        for (const char* ext : {"off", "obj", "ply", "stl"})
+          std::remove((d + "/input." + ext).c_str());
         rmdir(d.c_str());
       }
     } cleanup{d};
@@ -150,9 +152,10 @@ inline void run_fuzz_target(const std::string& name, const uint8_t* data, size_t
                      [](const json& d, const std::string& p) { segmentation_from_json(d, p); });
   if (name == "json_match") {
     const FuzzContext& c = fuzz_context();
-    return fuzz_json(data, size, "match", kMatchSchemaMajor, [&](const json& d, const std::string& p) {
-      skeleton_match_from_json(d, p, c.source_skeleton, c.target_skeleton);
-    });
+    return fuzz_json(data, size, "match", kMatchSchemaMajor,
+                     [&](const json& d, const std::string& p) {
+                       skeleton_match_from_json(d, p, c.source_skeleton, c.target_skeleton);
+                     });
   }
   if (name == "json_embedding")
     return fuzz_json(data, size, "embedding", kEmbeddingSchemaMajor,

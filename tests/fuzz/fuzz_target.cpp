@@ -25,7 +25,8 @@ void load_fuzz_context();
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
   xparam::set_log_level(xparam::LogLevel::kQuiet);
   // Load the context up front so its (valid) files do not count as fuzz findings.
-  if (!std::strcmp(XPARAM_FUZZ_TARGET, "json_match") || !std::strcmp(XPARAM_FUZZ_TARGET, "json_map"))
+  if (!std::strcmp(XPARAM_FUZZ_TARGET, "json_match") ||
+      !std::strcmp(XPARAM_FUZZ_TARGET, "json_map"))
     xparam::fuzz::load_fuzz_context();
   return 0;
 }

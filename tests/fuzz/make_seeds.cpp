@@ -130,8 +130,9 @@ int main(int argc, char** argv) {
   write_text(dir + "/mesh_obj/cube_quads.obj", obj);
   write_text(dir + "/mesh_off/tetrahedron_flipped.off",
              "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 3 1\n3 0 3 2\n3 1 2 3\n");
-  write_text(dir + "/mesh_obj/tetrahedron_negative.obj",
-             "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf -4 -2 -3\nf -4 -3 -1\nf -4 -1 -2\nf -3 -2 -1\n");
+  write_text(
+      dir + "/mesh_obj/tetrahedron_negative.obj",
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf -4 -2 -3\nf -4 -3 -1\nf -4 -1 -2\nf -3 -2 -1\n");
   write_text(dir + "/mesh_ply/tetrahedron_float.ply",
              "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
              "property float z\nproperty float red\nproperty float green\nproperty float blue\n"
