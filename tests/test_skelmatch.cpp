@@ -680,7 +680,7 @@ TEST(SkelmatchGroundTruth, ToscaHorse0Horse5) { check_against_ground_truth("hors
 
 // ---- degenerate skeletons -------------------------------------------------------------------
 
-TEST(Skelmatch, DISABLED_DegenerateSkeletons) {
+TEST(Skelmatch, DegenerateSkeletons) {
   Quadruped Q = make_quadruped();
   // A single node.
   Builder one;
