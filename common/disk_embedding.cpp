@@ -3,6 +3,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 
 #include "common/errors.h"
 #include "common/log.h"
@@ -24,7 +25,8 @@ Eigen::MatrixXd circle_by_arc_length(const Eigen::MatrixXd& points,
   std::vector<double> s(static_cast<size_t>(n) + 1, 0.0);
   for (int m = 0; m < n; ++m) {
     const int a = (start + m) % n, b = (start + m + 1) % n;
-    s[static_cast<size_t>(m) + 1] = s[static_cast<size_t>(m)] + (points.row(b) - points.row(a)).norm();
+    s[static_cast<size_t>(m) + 1] =
+        s[static_cast<size_t>(m)] + (points.row(b) - points.row(a)).norm();
   }
   const double total = s.back();
   if (!(total > 0) || !std::isfinite(total))
@@ -139,8 +141,15 @@ DiskSolver::DiskSolver(const EdgeWeights& adjacency, const std::vector<int>& bou
     S_ = A_;
     ldlt_ = std::make_unique<Ldlt>();
   } else {
-    lu_ = std::make_unique<
-        Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>>();
+    single_ = options_.single_precision_preconditioner && options_.kind != DiskSolverKind::kSparseLU && !std::getenv("XPARAM_DOUBLE");
+    if (single_) {
+      Af_ = A_.cast<float>();
+      luf_ = std::make_unique<
+          Eigen::SparseLU<Eigen::SparseMatrix<float>, Eigen::COLAMDOrdering<int>>>();
+    } else {
+      lu_ = std::make_unique<
+          Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>>();
+    }
   }
   b_.resize(m, 2);
 }
@@ -192,11 +201,21 @@ void DiskSolver::factorize() {
     ldlt_->factor.factorize(S_);
     if (ldlt_->factor.info() != Eigen::Success)
       throw AlgorithmError("DiskSolver: LDLT factorization of the symmetric part failed");
+  } else if (single_) {
+    const double* a = A_.valuePtr();
+    float* f = Af_.valuePtr();
+    for (Eigen::Index k = 0; k < A_.nonZeros(); ++k) f[k] = static_cast<float>(a[k]);
+    if (!analysed_) luf_->analyzePattern(Af_);
+    luf_->factorize(Af_);
+    if (luf_->info() != Eigen::Success)
+      throw AlgorithmError("DiskSolver: sparse LU factorization failed: " +
+                           luf_->lastErrorMessage());
   } else {
     if (!analysed_) lu_->analyzePattern(A_);
     lu_->factorize(A_);
     if (lu_->info() != Eigen::Success)
-      throw AlgorithmError("DiskSolver: sparse LU factorization failed: " + lu_->lastErrorMessage());
+      throw AlgorithmError("DiskSolver: sparse LU factorization failed: " +
+                           lu_->lastErrorMessage());
   }
   analysed_ = true;
   have_factor_ = true;
@@ -211,6 +230,10 @@ void DiskSolver::factorize() {
 Eigen::VectorXd DiskSolver::precondition(const Eigen::VectorXd& r) {
   ++stats_.preconditioner_applications;
   if (uses_ldlt()) return ldlt_->factor.solve(r);
+  if (single_) {
+    const Eigen::VectorXf rf = r.cast<float>();
+    return luf_->solve(rf).cast<double>();
+  }
   return lu_->solve(r);
 }
 
@@ -276,8 +299,7 @@ bool DiskSolver::iterate_gmres(int column, Eigen::VectorXd& x, int* steps) {
         break;
       }
     }
-    const Eigen::VectorXd y =
-        H.topLeftCorner(j, j).triangularView<Eigen::Upper>().solve(g.head(j));
+    const Eigen::VectorXd y = H.topLeftCorner(j, j).triangularView<Eigen::Upper>().solve(g.head(j));
     x += Z.leftCols(j) * y;
     if (done) break;
   }
@@ -330,8 +352,7 @@ bool DiskSolver::iterate_bicgstab(int column, Eigen::VectorXd& x, int* steps) {
 }
 
 void DiskSolver::solve(const EdgeWeights& weights, Eigen::MatrixXd& uv) {
-  if (uv.rows() != n_ || uv.cols() != 2)
-    throw AlgorithmError("DiskSolver: uv must be #V by 2");
+  if (uv.rows() != n_ || uv.cols() != 2) throw AlgorithmError("DiskSolver: uv must be #V by 2");
   if (interior_.empty()) return;
   assemble(weights, uv);
   ++stats_.solves;

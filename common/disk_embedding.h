@@ -66,13 +66,17 @@ struct DiskSolverOptions {
   /// Iterative kinds: give up (refactorise, retry, then solve directly with LU) after this
   /// many steps.
   int max_iterations = 200;
+  /// Iterative LU kinds: factor a single-precision copy of the matrix (the preconditioner only
+  /// has to be close; the Krylov iteration in double precision reaches `tolerance`). About
+  /// halves the factorization and triangular-solve times.
+  bool single_precision_preconditioner = true;
 };
 
 /// Cumulative work counters.
 struct DiskSolverStats {
   int solves = 0;
   int factorizations = 0;
-  int iterations = 0;      ///< Krylov steps over all solves and both coordinates
+  int iterations = 0;  ///< Krylov steps over all solves and both coordinates
   int direct_fallbacks = 0;
   long long preconditioner_applications = 0;
   double factor_seconds = 0;
@@ -110,21 +114,25 @@ class DiskSolver {
 
   DiskSolverOptions options_;
   int n_ = 0;
-  std::vector<int> interior_;      // interior index -> vertex
-  std::vector<int> row_of_;        // vertex -> interior index, -1 on the boundary
-  std::vector<int> value_index_;   // directed edge -> index into A_.valuePtr(), -1 if j fixed
-  std::vector<int> diag_index_;    // interior index -> index of the diagonal entry
+  std::vector<int> interior_;         // interior index -> vertex
+  std::vector<int> row_of_;           // vertex -> interior index, -1 on the boundary
+  std::vector<int> value_index_;      // directed edge -> index into A_.valuePtr(), -1 if j fixed
+  std::vector<int> diag_index_;       // interior index -> index of the diagonal entry
   std::vector<int> transpose_index_;  // value index -> value index of the transposed entry
-  Eigen::SparseMatrix<double> A_;  // column-major
-  Eigen::SparseMatrix<double> S_;  // symmetric part (LDLT kind)
-  Eigen::MatrixXd b_;              // #interior by 2
+  Eigen::SparseMatrix<double> A_;     // column-major
+  Eigen::SparseMatrix<double> S_;     // symmetric part (LDLT kind)
+  Eigen::MatrixXd b_;                 // #interior by 2
   std::unique_ptr<Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>> lu_;
+  // Single-precision copy and factor (the preconditioner of the iterative LU kinds).
+  Eigen::SparseMatrix<float> Af_;
+  std::unique_ptr<Eigen::SparseLU<Eigen::SparseMatrix<float>, Eigen::COLAMDOrdering<int>>> luf_;
+  bool single_ = false;
   struct Ldlt;
   std::unique_ptr<Ldlt> ldlt_;
   bool analysed_ = false;
   bool have_factor_ = false;
-  int last_steps_ = 0;           // preconditioner solves of the last solve (both columns)
-  int last_worst_ = 0;           // steps of its slower column
+  int last_steps_ = 0;  // preconditioner solves of the last solve (both columns)
+  int last_worst_ = 0;  // steps of its slower column
   long long steps_since_refresh_ = 0;
   int solves_since_refresh_ = 0;
   DiskSolverStats stats_;

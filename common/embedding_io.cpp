@@ -98,9 +98,9 @@ EmbedSideStats stats_from_json(const json& j) {
 }
 
 json side_to_json(const EmbeddedSide& s) {
-  return {{"vertices", s.vertices},     {"temporary_loop", s.temporary_loop},
+  return {{"vertices", s.vertices},         {"temporary_loop", s.temporary_loop},
           {"faces", rows_to_json(s.faces)}, {"global_faces", s.global_faces},
-          {"uv", rows_to_json(s.uv)},   {"circle", s.circle},
+          {"uv", rows_to_json(s.uv)},       {"circle", s.circle},
           {"stats", stats_to_json(s.stats)}};
 }
 
@@ -118,9 +118,11 @@ EmbeddedSide side_from_json(const json& j, const std::string& path, const std::s
   const int n = static_cast<int>(s.vertices.size());
   auto bad = [&](const std::string& what) { throw InvalidInputError(path, where + ": " + what); };
   if (n < 3) bad("has fewer than 3 vertices");
-  if (static_cast<int>(s.temporary_loop.size()) != n) bad("temporary_loop length differs from vertices");
+  if (static_cast<int>(s.temporary_loop.size()) != n)
+    bad("temporary_loop length differs from vertices");
   if (s.uv.rows() != n) bad("uv length differs from vertices");
-  if (static_cast<int>(s.global_faces.size()) != s.faces.rows()) bad("global_faces length differs from faces");
+  if (static_cast<int>(s.global_faces.size()) != s.faces.rows())
+    bad("global_faces length differs from faces");
   if (s.faces.rows() == 0) bad("has no faces");
   for (int i = 0; i < n; ++i) {
     const int g = s.vertices[static_cast<size_t>(i)];
@@ -128,7 +130,8 @@ EmbeddedSide side_from_json(const json& j, const std::string& path, const std::s
     if ((g < 0) != (s.temporary_loop[static_cast<size_t>(i)] >= 0))
       bad("temporary_loop must be set exactly for the temporary (-1) vertices");
   }
-  if (s.faces.minCoeff() < 0 || s.faces.maxCoeff() >= n) bad("a face has a local vertex id out of range");
+  if (s.faces.minCoeff() < 0 || s.faces.maxCoeff() >= n)
+    bad("a face has a local vertex id out of range");
   for (int f : s.global_faces)
     if (f < -1 || f >= global_faces) bad("global face id " + std::to_string(f) + " out of range");
   if (s.circle.size() < 3) bad("has fewer than 3 circle vertices");

@@ -31,9 +31,9 @@ struct EmbedSideStats {
   int faces = 0;               ///< local triangles (with fan triangles)
   int temporary_vertices = 0;  ///< closed loops filled
   int circle_vertices = 0;
-  int flipped = 0;             ///< flipped triangles in the final uv (0 for a valid result)
-  int degenerate = 0;          ///< degenerate triangles in the final uv (0 for a valid result)
-  int floored_weights = 0;     ///< mean-value weights raised to the positivity floor
+  int flipped = 0;                ///< flipped triangles in the final uv (0 for a valid result)
+  int degenerate = 0;             ///< degenerate triangles in the final uv (0 for a valid result)
+  int floored_weights = 0;        ///< mean-value weights raised to the positivity floor
   double l2_stretch_initial = 0;  ///< Sander L2 norm after the mean-value embedding
   double l2_stretch_final = 0;    ///< after the stretch iterations
   int iterations = 0;             ///< accepted stretch (YBS) iterations

@@ -1,9 +1,9 @@
 #include "common/locate_in_triangulation.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
-#include <array>
 
 #include "common/errors.h"
 
@@ -21,8 +21,8 @@ Eigen::Vector3d clamp_bary(Eigen::Vector3d b) {
 
 }  // namespace
 
-TriangleLocator::TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F,
-                                 bool convex, double cells_per_triangle)
+TriangleLocator::TriangleLocator(const Eigen::MatrixXd& uv, const Eigen::MatrixXi& F, bool convex,
+                                 double cells_per_triangle)
     : uv_(uv.leftCols(2)), F_(F), convex_(convex) {
   const int nf = static_cast<int>(F.rows());
   if (nf == 0) throw AlgorithmError("TriangleLocator: empty triangulation");
@@ -108,7 +108,8 @@ Eigen::Vector3d TriangleLocator::barycentric(int f, const Eigen::Vector2d& p) co
     return u.x() * v.y() - u.y() * v.x();
   };
   const double area = cross(b - a, c - a);
-  if (!(std::abs(area) > 0)) return Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  if (!(std::abs(area) > 0))
+    return Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
   return Eigen::Vector3d(cross(b - p, c - p), cross(c - p, a - p), cross(a - p, b - p)) / area;
 }
 

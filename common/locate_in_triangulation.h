@@ -13,7 +13,7 @@ namespace xparam {
 struct PointLocation {
   int face = -1;                  ///< triangle index (always valid for a non-empty triangulation)
   Eigen::Vector3d bary{1, 0, 0};  ///< barycentric coordinates w.r.t. F(face, 0..2), sum 1, >= 0
-  bool inside = true;  ///< false: outside; face/bary then give the closest boundary point
+  bool inside = true;   ///< false: outside; face/bary then give the closest boundary point
   double distance = 0;  ///< 0 inside, else the distance to that closest point
 };
 

@@ -52,7 +52,8 @@ EdgeWeights mesh_adjacency(const Eigen::MatrixXi& F, int n) {
     auto& a = adj[static_cast<size_t>(i)];
     std::sort(a.begin(), a.end());
     a.erase(std::unique(a.begin(), a.end()), a.end());
-    w.offset[static_cast<size_t>(i) + 1] = w.offset[static_cast<size_t>(i)] + static_cast<int>(a.size());
+    w.offset[static_cast<size_t>(i) + 1] =
+        w.offset[static_cast<size_t>(i)] + static_cast<int>(a.size());
   }
   w.neighbor.reserve(static_cast<size_t>(w.offset.back()));
   for (const auto& a : adj) w.neighbor.insert(w.neighbor.end(), a.begin(), a.end());

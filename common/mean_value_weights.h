@@ -11,10 +11,10 @@ namespace xparam {
 /// vertex i are neighbor[offset[i] .. offset[i+1]-1], ascending; weight[e] is w_ij for the
 /// directed edge e = (i, neighbor[e]). Row i is vertex i's one-ring.
 struct EdgeWeights {
-  std::vector<int> offset;      ///< #V+1 row starts
-  std::vector<int> neighbor;    ///< #directed edges: the j of each directed edge (i, j)
-  std::vector<double> weight;   ///< #directed edges: w_ij
-  std::vector<int> reverse;     ///< #directed edges: index of (j, i)
+  std::vector<int> offset;     ///< #V+1 row starts
+  std::vector<int> neighbor;   ///< #directed edges: the j of each directed edge (i, j)
+  std::vector<double> weight;  ///< #directed edges: w_ij
+  std::vector<int> reverse;    ///< #directed edges: index of (j, i)
 
   int num_vertices() const { return offset.empty() ? 0 : static_cast<int>(offset.size()) - 1; }
   int num_edges() const { return static_cast<int>(neighbor.size()); }
@@ -28,8 +28,8 @@ EdgeWeights mesh_adjacency(const Eigen::MatrixXi& F, int n);
 
 /// Counters for the weights mean_value_weights had to repair.
 struct MeanValueReport {
-  int skipped_corners = 0;   ///< corners with a zero-length edge (no angle): no contribution
-  int floored_weights = 0;   ///< weights that were zero, tiny or not finite: set to the floor
+  int skipped_corners = 0;  ///< corners with a zero-length edge (no angle): no contribution
+  int floored_weights = 0;  ///< weights that were zero, tiny or not finite: set to the floor
 };
 
 /// Mean-value weights w_ij = (tan(alpha_ij/2) + tan(beta_ij/2)) / |v_j - v_i| (Floater 2003),

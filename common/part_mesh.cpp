@@ -17,7 +17,9 @@ int PartMesh::local_vertex(int global) const {
 
 PartMesh build_part_mesh(const Mesh& mesh, const PartSide& side, const std::string& file,
                          const std::string& where) {
-  auto fail = [&](const std::string& problem) { throw InvalidInputError(file, where + ": " + problem); };
+  auto fail = [&](const std::string& problem) {
+    throw InvalidInputError(file, where + ": " + problem);
+  };
   PartMesh pm;
   const int nf = mesh.num_faces(), nv = mesh.num_vertices();
   if (side.faces.empty()) fail("has no faces");
@@ -44,7 +46,9 @@ PartMesh build_part_mesh(const Mesh& mesh, const PartSide& side, const std::stri
   std::sort(half.begin(), half.end());
   if (std::adjacent_find(half.begin(), half.end()) != half.end())
     fail("the faces are not a consistently oriented manifold (a directed edge occurs twice)");
-  auto has = [&](int a, int b) { return std::binary_search(half.begin(), half.end(), std::make_pair(a, b)); };
+  auto has = [&](int a, int b) {
+    return std::binary_search(half.begin(), half.end(), std::make_pair(a, b));
+  };
   std::vector<std::pair<int, int>> boundary;
   for (const auto& h : half)
     if (!has(h.second, h.first)) boundary.push_back(h);
@@ -103,7 +107,8 @@ PartMesh build_part_mesh(const Mesh& mesh, const PartSide& side, const std::stri
   }
   const int nloc = next_local;
   pm.mesh.V.resize(nloc, 3);
-  for (int i = 0; i < pm.num_real_vertices; ++i) pm.mesh.V.row(i) = mesh.V.row(verts[static_cast<size_t>(i)]);
+  for (int i = 0; i < pm.num_real_vertices; ++i)
+    pm.mesh.V.row(i) = mesh.V.row(verts[static_cast<size_t>(i)]);
   for (size_t t = 0; t < temp_pos.size(); ++t)
     pm.mesh.V.row(pm.num_real_vertices + static_cast<int>(t)) = temp_pos[t].transpose();
   pm.mesh.F.resize(nloc_faces_real + static_cast<int>(fans.size()), 3);
@@ -115,7 +120,8 @@ PartMesh build_part_mesh(const Mesh& mesh, const PartSide& side, const std::stri
     pm.global_face.push_back(f);
   }
   for (size_t q = 0; q < fans.size(); ++q) {
-    for (int k = 0; k < 3; ++k) pm.mesh.F(nloc_faces_real + static_cast<int>(q), k) = fans[q][static_cast<size_t>(k)];
+    for (int k = 0; k < 3; ++k)
+      pm.mesh.F(nloc_faces_real + static_cast<int>(q), k) = fans[q][static_cast<size_t>(k)];
     pm.global_face.push_back(-1);
   }
   for (int v : side.boundaries[static_cast<size_t>(pm.open_loop)].vertices)
@@ -131,12 +137,15 @@ PartMesh build_part_mesh(const Mesh& mesh, const PartSide& side, const std::stri
     }
   std::sort(und.begin(), und.end());
   und.erase(std::unique(und.begin(), und.end()), und.end());
-  const long chi = static_cast<long>(nloc) - static_cast<long>(und.size()) + static_cast<long>(pm.mesh.F.rows());
+  const long chi =
+      static_cast<long>(nloc) - static_cast<long>(und.size()) + static_cast<long>(pm.mesh.F.rows());
   // Components by union-find over edges.
   std::vector<int> parent(static_cast<size_t>(nloc));
   for (int i = 0; i < nloc; ++i) parent[static_cast<size_t>(i)] = i;
   auto root = [&](int x) {
-    while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    while (parent[static_cast<size_t>(x)] != x)
+      x = parent[static_cast<size_t>(x)] =
+          parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
     return x;
   };
   int components = nloc;

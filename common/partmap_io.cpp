@@ -64,7 +64,8 @@ json partmap_to_json(const PartMapSet& m) {
   json parts = json::array();
   for (const auto& p : m.parts) {
     Eigen::MatrixXd bary(static_cast<Eigen::Index>(p.bary.size()), 3);
-    for (size_t i = 0; i < p.bary.size(); ++i) bary.row(static_cast<Eigen::Index>(i)) = p.bary[i].transpose();
+    for (size_t i = 0; i < p.bary.size(); ++i)
+      bary.row(static_cast<Eigen::Index>(i)) = p.bary[i].transpose();
     parts.push_back({{"id", p.id},
                      {"vertices", p.vertices},
                      {"uv", rows_to_json(p.uv)},
@@ -98,7 +99,9 @@ PartMapSet partmap_from_json(const json& doc, const std::string& path) {
     for (size_t k = 0; k < parts.size(); ++k) {
       const json& pj = parts[k];
       const std::string where = "parts[" + std::to_string(k) + "]";
-      auto bad = [&](const std::string& what) { throw InvalidInputError(path, where + ": " + what); };
+      auto bad = [&](const std::string& what) {
+        throw InvalidInputError(path, where + ": " + what);
+      };
       PartMap p;
       p.id = pj.at("id").get<int>();
       if (p.id != static_cast<int>(k)) bad("id must be " + std::to_string(k));
@@ -106,13 +109,16 @@ PartMapSet partmap_from_json(const json& doc, const std::string& path) {
       const int n = static_cast<int>(p.vertices.size());
       p.uv = rows_from_json_d(require_field(pj, path, "uv"), 2, path, where + ".uv");
       p.target_face = require_array(pj, path, "target_face").get<std::vector<int>>();
-      Eigen::MatrixXd bary = rows_from_json_d(require_field(pj, path, "bary"), 3, path, where + ".bary");
+      Eigen::MatrixXd bary =
+          rows_from_json_d(require_field(pj, path, "bary"), 3, path, where + ".bary");
       p.local_face = require_array(pj, path, "local_face").get<std::vector<int>>();
       p.point = rows_from_json_d(require_field(pj, path, "point"), 3, path, where + ".point");
       p.outside = require_array(pj, path, "outside").get<std::vector<double>>();
       p.target_vertices = require_array(pj, path, "target_vertices").get<std::vector<int>>();
-      p.target_faces = rows_from_json_i(require_field(pj, path, "target_faces"), 3, path, where + ".target_faces");
-      p.target_uv = rows_from_json_d(require_field(pj, path, "target_uv"), 2, path, where + ".target_uv");
+      p.target_faces = rows_from_json_i(require_field(pj, path, "target_faces"), 3, path,
+                                        where + ".target_faces");
+      p.target_uv =
+          rows_from_json_d(require_field(pj, path, "target_uv"), 2, path, where + ".target_uv");
       if (pj.contains("stats")) p.stats = stats_from_json(pj.at("stats"));
       if (p.uv.rows() != n || static_cast<int>(p.target_face.size()) != n || bary.rows() != n ||
           static_cast<int>(p.local_face.size()) != n || p.point.rows() != n ||
@@ -122,7 +128,8 @@ PartMapSet partmap_from_json(const json& doc, const std::string& path) {
       if (p.target_uv.rows() != m_local) bad("target_uv differs in length from target_vertices");
       for (int g : p.target_vertices)
         if (g < -1 || g >= m.target_vertices) bad("target vertex id out of range");
-      if (p.target_faces.rows() > 0 && (p.target_faces.minCoeff() < 0 || p.target_faces.maxCoeff() >= m_local))
+      if (p.target_faces.rows() > 0 &&
+          (p.target_faces.minCoeff() < 0 || p.target_faces.maxCoeff() >= m_local))
         bad("target_faces has a local id out of range");
       for (int i = 0; i < n; ++i) {
         const int g = p.vertices[static_cast<size_t>(i)];

@@ -37,20 +37,20 @@ namespace xparam {
 /// the target-skeleton point its own skeleton coordinate maps to and p2_i the target-skeleton
 /// point of where it lands (eq. 3.9 with j = i); means over the real source vertices.
 struct PartMapStats {
-  int iterations = 0;               ///< reweighting iterations done
-  int best_iteration = 0;           ///< the iteration whose state is output (lowest energy)
-  bool converged = false;           ///< stopped by the tolerances (not by the cap)
+  int iterations = 0;      ///< reweighting iterations done
+  int best_iteration = 0;  ///< the iteration whose state is output (lowest energy)
+  bool converged = false;  ///< stopped by the tolerances (not by the cap)
   std::string stop_reason;
   double mapping_error_initial = 0;  ///< mean mapping error before relaxation
   double mapping_error_final = 0;
-  double stretch_initial = 0;        ///< Sander L2 stretch of the source disk, before
+  double stretch_initial = 0;  ///< Sander L2 stretch of the source disk, before
   double stretch_final = 0;
-  double energy_initial = 0;         ///< see RelaxOptions (stages/relax/relax.h)
+  double energy_initial = 0;  ///< see RelaxOptions (stages/relax/relax.h)
   double energy_final = 0;
   double max_displacement_last = 0;  ///< in the last iteration (disk radius 1)
   int flipped = 0;                   ///< flipped triangles of the final source disk (0)
   int degenerate = 0;                ///< degenerate triangles of the final source disk
-  int floored_weights = 0;           ///< weight updates that hit the positivity floor
+  int floored_weights = 0;           ///< weights that hit the positivity floor (both disks)
   int outside_vertices = 0;          ///< images moved onto the target disk's boundary
   int temporary_images = 0;          ///< real source vertices whose image is on a fan triangle
   /// Whether the target disk was relaxed too (then target_uv differs from the embedding), and

@@ -12,6 +12,7 @@
 #include "common/errors.h"
 #include "common/json_io.h"
 #include "common/l2_stretch.h"
+#include "common/log.h"
 #include "common/mean_value_weights.h"
 #include "common/mesh_io.h"
 #include "common/part_mesh.h"
@@ -24,6 +25,12 @@
 using namespace xparam;
 
 namespace {
+
+// The stages log per part; keep the test output readable.
+const bool kQuietLogs = [] {
+  set_log_level(LogLevel::kQuiet);
+  return true;
+}();
 
 // Deterministic pseudo-random number in [-1, 1].
 double jitter(int i, int salt) {
@@ -197,7 +204,8 @@ TEST(DiskSolver, AffineBoundaryReproducesAffineInteriorForEverySolver) {
     EXPECT_EQ(fc.total(), 0) << to_string(kind) << ": the affine image has no flips";
     // A second solve with perturbed weights uses the stale factor (iterative kinds).
     EdgeWeights w2 = w;
-    for (size_t e = 0; e < w2.weight.size(); ++e) w2.weight[e] *= 1.0 + 0.2 * jitter(static_cast<int>(e), 3);
+    for (size_t e = 0; e < w2.weight.size(); ++e)
+      w2.weight[e] *= 1.0 + 0.2 * jitter(static_cast<int>(e), 3);
     normalize_rows(w2);
     Eigen::MatrixXd uv2 = uv;
     solver.solve(w2, uv2);
@@ -280,7 +288,8 @@ TEST(Embed, PlanarConvexPatchHasNoFlips) {
   EXPECT_EQ(es.stats.flipped, 0) << "no flipped triangles";
   EXPECT_EQ(es.stats.degenerate, 0) << "no degenerate triangles";
   EXPECT_EQ(count_flips(es.uv, es.faces).total(), 0) << "recount agrees";
-  for (int i = 0; i < es.uv.rows(); ++i) EXPECT_LE(es.uv.row(i).norm(), 1 + 1e-12) << "inside the disk";
+  for (int i = 0; i < es.uv.rows(); ++i)
+    EXPECT_LE(es.uv.row(i).norm(), 1 + 1e-12) << "inside the disk";
   EXPECT_LE(es.stats.l2_stretch_final, es.stats.l2_stretch_initial) << "stretch must not increase";
 }
 
@@ -314,7 +323,8 @@ TEST(Embed, PartWithThreeLoopsTwoFilled) {
   const Mesh& m = star.mesh;
   std::vector<int> hub;
   for (int f = 0; f < m.num_faces(); ++f) {
-    Eigen::Vector3d c = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))).transpose() / 3;
+    Eigen::Vector3d c =
+        (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))).transpose() / 3;
     if (c.norm() < 0.75) hub.push_back(f);
   }
   PartSide side = make_side(m, hub, 1);
@@ -333,7 +343,8 @@ TEST(Embed, PartWithThreeLoopsTwoFilled) {
   EXPECT_EQ(es.stats.temporary_vertices, 2) << "stats count the temporary vertices";
   int fans = 0;
   for (int g : es.global_faces) fans += g < 0 ? 1 : 0;
-  EXPECT_EQ(fans, static_cast<int>(side.boundaries[0].vertices.size() + side.boundaries[2].vertices.size()))
+  EXPECT_EQ(fans, static_cast<int>(side.boundaries[0].vertices.size() +
+                                   side.boundaries[2].vertices.size()))
       << "one fan triangle per edge of each closed loop";
 }
 
@@ -374,7 +385,8 @@ TEST(Embed, CapsuleHalvesMatchingPointsAndRoundTrip) {
         << "part " << p.id << ": a rotated, scaled copy must embed identically";
   }
   json doc = embedding_to_json(emb);
-  Embedding back = embedding_from_json(parse_json_document(format_json(doc), "e.json", "embedding", 1), "e.json");
+  Embedding back = embedding_from_json(
+      parse_json_document(format_json(doc), "e.json", "embedding", 1), "e.json");
   ASSERT_EQ(back.parts.size(), emb.parts.size()) << "round trip part count";
   for (size_t k = 0; k < emb.parts.size(); ++k) {
     EXPECT_EQ(back.parts[k].source.vertices, emb.parts[k].source.vertices) << "round trip ids";
@@ -387,7 +399,8 @@ TEST(Embed, CapsuleHalvesMatchingPointsAndRoundTrip) {
   // Same result with one thread (no dependence on scheduling).
   o.threads = 1;
   Embedding one = run_embed(o, seg, m, moved.mesh, "parts.json");
-  EXPECT_EQ(format_json(embedding_to_json(one)), format_json(doc)) << "thread count changed the output";
+  EXPECT_EQ(format_json(embedding_to_json(one)), format_json(doc))
+      << "thread count changed the output";
 }
 
 TEST(Embed, RejectsPartsThatDoNotFit) {
@@ -395,8 +408,11 @@ TEST(Embed, RejectsPartsThatDoNotFit) {
   Segmentation seg = capsule_halves(m, m);
   {
     Segmentation bad = seg;
-    bad.parts[0].matching_points[0].source_vertex = bad.parts[1].source.boundaries[0].vertices[0] == 0 ? 1 : 0;
-    // vertex 0/1 is not on part 0's open loop (the loop lies in the overlap band).
+    // The capsule's -X tip vertex is in part 0 but far from its open loop (near x = +0.1).
+    int tip = 0;
+    for (int v = 0; v < m.num_vertices(); ++v)
+      if (m.V(v, 0) < m.V(tip, 0)) tip = v;
+    bad.parts[0].matching_points[0].source_vertex = tip;
     try {
       run_embed(EmbedOptions(), bad, m, m, "parts.json");
       ADD_FAILURE() << "a matching point off the open loop was accepted";
@@ -446,12 +462,13 @@ TEST(EmbedCli, RunsAndChecksProvenance) {
   write_json_document(dir + "/parts.json", doc);
   std::string out;
   int rc = xparam::testing::run_command(bin + " -q --parts " + dir + "/parts.json --source-mesh " +
-                                            dir + "/s.off --target-mesh " + dir +
-                                            "/t.off --out " + dir + "/embed.json",
+                                            dir + "/s.off --target-mesh " + dir + "/t.off --out " +
+                                            dir + "/embed.json",
                                         &out);
   ASSERT_EQ(rc, 0) << "xparam-embed failed: " << out;
   json e = read_json_document(dir + "/embed.json", "embedding", 1);
-  EXPECT_EQ(provenance_input_hash(e, "parts"), sha256_file(dir + "/parts.json")) << "parts hash recorded";
+  EXPECT_EQ(provenance_input_hash(e, "parts"), sha256_file(dir + "/parts.json"))
+      << "parts hash recorded";
   Embedding emb = embedding_from_json(e, dir + "/embed.json");
   EXPECT_EQ(emb.parts.size(), 2u) << "two parts written";
   rc = xparam::testing::run_command(bin + " -q --parts " + dir + "/parts.json --source-mesh " +

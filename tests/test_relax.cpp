@@ -29,6 +29,12 @@ using namespace xparam;
 
 namespace {
 
+// The stages log per part; keep the test output readable.
+const bool kQuietLogs = [] {
+  set_log_level(LogLevel::kQuiet);
+  return true;
+}();
+
 double jitter(int i, int salt) {
   const double x = std::sin(12.9898 * i + 78.233 * salt) * 43758.5453;
   return 2 * (x - std::floor(x)) - 1;
@@ -73,11 +79,12 @@ PartSide make_side(const Mesh& m, std::vector<int> faces, int open = 0) {
 }
 
 // Faces whose centroid has coordinate (centroid - origin).axis on the given side of +-band.
-std::vector<int> half_faces(const Mesh& m, const Eigen::Vector3d& origin, const Eigen::Vector3d& axis,
-                            int side, double band) {
+std::vector<int> half_faces(const Mesh& m, const Eigen::Vector3d& origin,
+                            const Eigen::Vector3d& axis, int side, double band) {
   std::vector<int> f;
   for (int i = 0; i < m.num_faces(); ++i) {
-    const Eigen::Vector3d c = (m.V.row(m.F(i, 0)) + m.V.row(m.F(i, 1)) + m.V.row(m.F(i, 2))).transpose() / 3;
+    const Eigen::Vector3d c =
+        (m.V.row(m.F(i, 0)) + m.V.row(m.F(i, 1)) + m.V.row(m.F(i, 2))).transpose() / 3;
     const double x = (c - origin).dot(axis);
     if (side == 0 ? x < band : x > -band) f.push_back(i);
   }
@@ -121,7 +128,8 @@ SkeletonMatch identity_match(const Skeleton& source, const Skeleton& target) {
   for (size_t k = 0; k < source.nodes.size(); ++k) {
     SkeletonPoint p;
     p.branch = 0;
-    const size_t pos = static_cast<size_t>(std::find(b.nodes.begin(), b.nodes.end(), static_cast<int>(k)) - b.nodes.begin());
+    const size_t pos = static_cast<size_t>(
+        std::find(b.nodes.begin(), b.nodes.end(), static_cast<int>(k)) - b.nodes.begin());
     p.t = b.arc[pos];
     p.point = target.nodes[k].position;
     m.source_to_target.push_back(p);
@@ -130,7 +138,8 @@ SkeletonMatch identity_match(const Skeleton& source, const Skeleton& target) {
   for (size_t k = 0; k < target.nodes.size(); ++k) {
     SkeletonPoint p;
     p.branch = 0;
-    const size_t pos = static_cast<size_t>(std::find(bs.nodes.begin(), bs.nodes.end(), static_cast<int>(k)) - bs.nodes.begin());
+    const size_t pos = static_cast<size_t>(
+        std::find(bs.nodes.begin(), bs.nodes.end(), static_cast<int>(k)) - bs.nodes.begin());
     p.t = bs.arc[pos];
     p.point = source.nodes[k].position;
     m.target_to_source.push_back(p);
@@ -184,9 +193,11 @@ Problem make_problem(const Mesh& source, const Mesh& target_rest, const ShapeTra
   for (int k = 0; k < 2; ++k) {
     Part part;
     part.id = k;
-    part.source = make_side(p.source, half_faces(p.source, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), k, band));
+    part.source = make_side(
+        p.source, half_faces(p.source, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), k, band));
     // Cut the target in its rest frame (the same plane and band as the source).
-    part.target = make_side(p.target, half_faces(target_rest, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), k, band));
+    part.target = make_side(p.target, half_faces(target_rest, Eigen::Vector3d::Zero(),
+                                                 Eigen::Vector3d::UnitX(), k, band));
     // Matching point: the source loop vertex closest to +Y, and its nearest target loop vertex.
     const auto& sl = part.source.boundaries[0].vertices;
     int best = sl[0];
@@ -220,7 +231,8 @@ std::pair<double, double> image_error(const Problem& p, const PartMap& pm) {
   for (size_t i = 0; i < pm.vertices.size(); ++i) {
     if (pm.vertices[i] < 0) continue;
     const double d = (pm.point.row(static_cast<Eigen::Index>(i)).transpose() -
-                      p.truth(p.source.V.row(pm.vertices[i]).transpose())).norm();
+                      p.truth(p.source.V.row(pm.vertices[i]).transpose()))
+                         .norm();
     s += d;
     mx = std::max(mx, d);
     ++c;
@@ -262,45 +274,47 @@ TEST(TriangleLocator, AgreesWithBruteForce) {
       F.row(f++) << a, d, c;
     }
   for (bool convex : {false, true}) {
-  TriangleLocator loc(uv, F, convex);
-  int hint = -1;
-  for (int q = 0; q < 2000; ++q) {
-    const Eigen::Vector2d p(1.1 * jitter(q, 5), 1.1 * jitter(q, 6));
-    const PointLocation r = loc.locate(p, hint);
-    const bool inside = std::abs(p.x()) <= 1 && std::abs(p.y()) <= 1;
-    EXPECT_EQ(r.inside, inside) << "query " << q << " inside flag";
-    ASSERT_GE(r.face, 0) << "a face is always returned";
-    Eigen::Vector2d back = Eigen::Vector2d::Zero();
-    for (int k = 0; k < 3; ++k) back += r.bary[k] * uv.row(F(r.face, k)).transpose();
-    if (inside) {
-      EXPECT_LT((back - p).norm(), 1e-12) << "query " << q << ": barycentric coordinates reproduce p";
-    } else {
-      const Eigen::Vector2d clamped = p.cwiseMax(-1).cwiseMin(1);
-      EXPECT_LT((back - clamped).norm(), 1e-12) << "query " << q << ": closest boundary point";
-      EXPECT_NEAR(r.distance, (p - clamped).norm(), 1e-12) << "query " << q << ": distance";
+    TriangleLocator loc(uv, F, convex);
+    int hint = -1;
+    for (int q = 0; q < 2000; ++q) {
+      const Eigen::Vector2d p(1.1 * jitter(q, 5), 1.1 * jitter(q, 6));
+      const PointLocation r = loc.locate(p, hint);
+      const bool inside = std::abs(p.x()) <= 1 && std::abs(p.y()) <= 1;
+      EXPECT_EQ(r.inside, inside) << "query " << q << " inside flag";
+      ASSERT_GE(r.face, 0) << "a face is always returned";
+      Eigen::Vector2d back = Eigen::Vector2d::Zero();
+      for (int k = 0; k < 3; ++k) back += r.bary[k] * uv.row(F(r.face, k)).transpose();
+      if (inside) {
+        EXPECT_LT((back - p).norm(), 1e-12)
+            << "query " << q << ": barycentric coordinates reproduce p";
+      } else {
+        const Eigen::Vector2d clamped = p.cwiseMax(-1).cwiseMin(1);
+        EXPECT_LT((back - clamped).norm(), 1e-12) << "query " << q << ": closest boundary point";
+        EXPECT_NEAR(r.distance, (p - clamped).norm(), 1e-12) << "query " << q << ": distance";
+      }
+      EXPECT_GE(r.bary.minCoeff(), 0) << "barycentric coordinates are clamped";
+      hint = q % 7 == 0 ? -1 : r.face;  // sometimes without a hint (grid)
     }
-    EXPECT_GE(r.bary.minCoeff(), 0) << "barycentric coordinates are clamped";
-    hint = q % 7 == 0 ? -1 : r.face;  // sometimes without a hint (grid)
-  }
-  EXPECT_GT(loc.stats().walk_steps, 0) << "walks were used";
-  EXPECT_GT(loc.stats().grid_queries, 0) << "the grid was used";
-  // Moved vertices: the same queries against a scaled copy.
-  loc.update_positions(2.0 * uv);
-  for (int q = 0; q < 200; ++q) {
-    const Eigen::Vector2d p(1.9 * jitter(q, 7), 1.9 * jitter(q, 8));
-    const PointLocation r = loc.locate(p, q % 2 ? -1 : 0);
-    Eigen::Vector2d back = Eigen::Vector2d::Zero();
-    for (int k = 0; k < 3; ++k) back += r.bary[k] * 2.0 * uv.row(F(r.face, k)).transpose();
-    EXPECT_TRUE(r.inside) << "after update_positions, query " << q;
-    EXPECT_LT((back - p).norm(), 1e-12) << "after update_positions, query " << q;
-  }
+    EXPECT_GT(loc.stats().walk_steps, 0) << "walks were used";
+    EXPECT_GT(loc.stats().grid_queries, 0) << "the grid was used";
+    // Moved vertices: the same queries against a scaled copy.
+    loc.update_positions(2.0 * uv);
+    for (int q = 0; q < 200; ++q) {
+      const Eigen::Vector2d p(1.9 * jitter(q, 7), 1.9 * jitter(q, 8));
+      const PointLocation r = loc.locate(p, q % 2 ? -1 : 0);
+      Eigen::Vector2d back = Eigen::Vector2d::Zero();
+      for (int k = 0; k < 3; ++k) back += r.bary[k] * 2.0 * uv.row(F(r.face, k)).transpose();
+      EXPECT_TRUE(r.inside) << "after update_positions, query " << q;
+      EXPECT_LT((back - p).norm(), 1e-12) << "after update_positions, query " << q;
+    }
   }
 }
 
 TEST(Relax, IdenticalCopyConvergesToIdentity) {
   const Mesh& m = capsule().mesh;
   Problem p = make_problem(m, m, ShapeTransform());
-  std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  std::vector<RelaxPartInput> in =
+      prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   const double h = mean_edge_length(m);
   // Iterate for real (not stopped by the energy rule, which would return the initial state).
   RelaxOptions o;
@@ -311,11 +325,13 @@ TEST(Relax, IdenticalCopyConvergesToIdentity) {
     PartMap pm = relax_part(o, in[k], "part " + std::to_string(k), &trace);
     EXPECT_EQ(pm.stats.iterations, 30) << "part " << k << ": all iterations run";
     for (size_t it = 0; it < trace.mapping_error.size(); ++it)
-      EXPECT_LT(trace.mapping_error[it], 1e-9) << "part " << k << ": mapping error in iteration " << it;
+      EXPECT_LT(trace.mapping_error[it], 1e-9)
+          << "part " << k << ": mapping error in iteration " << it;
     EXPECT_GT(trace.max_displacement.back(), 0) << "part " << k << ": the disks do move";
     for (size_t it = 0; it < trace.flips.size(); ++it)
       EXPECT_EQ(trace.flips[it], 0) << "part " << k << ": flips after solve " << it;
-    EXPECT_LT(pm.stats.mapping_error_initial, 1e-9) << "part " << k << ": identical copies start at the identity";
+    EXPECT_LT(pm.stats.mapping_error_initial, 1e-9)
+        << "part " << k << ": identical copies start at the identity";
     EXPECT_LT(pm.stats.mapping_error_final, 2e-3) << "part " << k << ": mapping error must stay ~0";
     const auto [mean, mx] = image_error(p, pm);
     EXPECT_LT(mean, 0.25 * h) << "part " << k << ": mean distance of images from the identity";
@@ -336,12 +352,14 @@ TEST(Relax, RotatedScaledCopyConvergesToTheSimilarity) {
   o.patience = 1000;
   PartMapSet maps = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   const double h = mean_edge_length(m) * tr.scale;
-  std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  std::vector<RelaxPartInput> in =
+      prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   for (size_t k = 0; k < in.size(); ++k) {
     RelaxTrace trace;
     relax_part(o, in[k], "part " + std::to_string(k), &trace);
     EXPECT_EQ(trace.mapping_error.size(), 31u) << "part " << k << ": 30 iterations run";
-    EXPECT_LT(trace.mapping_error.back(), 1e-6) << "part " << k << ": still the similarity after 30 iterations";
+    EXPECT_LT(trace.mapping_error.back(), 1e-6)
+        << "part " << k << ": still the similarity after 30 iterations";
   }
   for (const auto& pm : maps.parts) {
     const auto [mean, mx] = image_error(p, pm);
@@ -373,14 +391,16 @@ TEST(Relax, DifferentTriangulationOfTheSameShape) {
   RelaxOptions o0;
   o0.max_iterations = 0;
   PartMapSet m0 = run_relax(o0, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
-  PartMapSet maps = run_relax(RelaxOptions(), p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  PartMapSet maps =
+      run_relax(RelaxOptions(), p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   for (const auto& pm : maps.parts) {
     const auto [mean0, mx0] = image_error(p, m0.parts[static_cast<size_t>(pm.id)]);
     const auto [mean, mx] = image_error(p, pm);
-    std::cerr << "part " << pm.id << ": " << pm.stats.iterations << " iterations (" << pm.stats.stop_reason
-              << "), mapping error " << pm.stats.mapping_error_initial << " -> "
-              << pm.stats.mapping_error_final << ", image error mean " << mean0 / h << " -> "
-              << mean / h << ", max " << mx0 / h << " -> " << mx / h << " target edge lengths\n";
+    std::cerr << "part " << pm.id << ": " << pm.stats.iterations << " iterations ("
+              << pm.stats.stop_reason << "), mapping error " << pm.stats.mapping_error_initial
+              << " -> " << pm.stats.mapping_error_final << ", image error mean " << mean0 / h
+              << " -> " << mean / h << ", max " << mx0 / h << " -> " << mx / h
+              << " target edge lengths\n";
     EXPECT_LT(pm.stats.mapping_error_final, 0.8 * pm.stats.mapping_error_initial)
         << "part " << pm.id << ": the mapping error must go down";
     EXPECT_LT(mean, 1.02 * mean0) << "part " << pm.id << ": mean image error must not grow";
@@ -408,7 +428,8 @@ TEST(Relax, PullsAMisalignedMapTowardTheSkeletonMatch) {
     pt.point.x() = std::clamp(0.5 * (lo + hi), -1.3, 1.3);
     pt.t = pt.point.x() + 1.3;
   }
-  std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+  std::vector<RelaxPartInput> in =
+      prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
   RelaxOptions o;
   if (std::getenv("XPARAM_WS")) o.stretch_weight = std::atof(std::getenv("XPARAM_WS"));
   for (size_t k = 0; k < in.size(); ++k) {
@@ -416,7 +437,8 @@ TEST(Relax, PullsAMisalignedMapTowardTheSkeletonMatch) {
     PartMap pm = relax_part(o, in[k], "part " + std::to_string(k), &trace);
     std::cerr << "part " << k << ": " << pm.stats.iterations << " iterations, mapping error "
               << pm.stats.mapping_error_initial << " -> " << pm.stats.mapping_error_final
-              << ", L2 stretch " << pm.stats.stretch_initial << " -> " << pm.stats.stretch_final << "\n";
+              << ", L2 stretch " << pm.stats.stretch_initial << " -> " << pm.stats.stretch_final
+              << "\n";
     EXPECT_LT(pm.stats.mapping_error_final, 0.8 * pm.stats.mapping_error_initial)
         << "part " << k << ": the relaxation must lower the mapping error";
     for (size_t it = 0; it < trace.flips.size(); ++it)
@@ -493,51 +515,64 @@ TEST(RelaxCli, RunsEndToEndAndChecksProvenance) {
     doc["provenance"] = prov.to_json();
     return doc;
   };
-  write_json_document(dir + "/s.skel.json", with_prov(skeleton_to_json(p.ssk), {{"mesh", dir + "/s.off"}}));
-  write_json_document(dir + "/t.skel.json", with_prov(skeleton_to_json(p.tsk), {{"mesh", dir + "/t.off"}}));
-  write_json_document(dir + "/match.json",
-                      with_prov(skeleton_match_to_json(p.match), {{"source_skeleton", dir + "/s.skel.json"},
-                                                                  {"target_skeleton", dir + "/t.skel.json"}}));
-  write_json_document(dir + "/parts.json",
-                      with_prov(segmentation_to_json(p.seg), {{"source_mesh", dir + "/s.off"},
-                                                              {"target_mesh", dir + "/t.off"},
-                                                              {"source_skeleton", dir + "/s.skel.json"},
-                                                              {"target_skeleton", dir + "/t.skel.json"},
-                                                              {"match", dir + "/match.json"}}));
+  write_json_document(dir + "/s.skel.json",
+                      with_prov(skeleton_to_json(p.ssk), {{"mesh", dir + "/s.off"}}));
+  write_json_document(dir + "/t.skel.json",
+                      with_prov(skeleton_to_json(p.tsk), {{"mesh", dir + "/t.off"}}));
+  write_json_document(dir + "/match.json", with_prov(skeleton_match_to_json(p.match),
+                                                     {{"source_skeleton", dir + "/s.skel.json"},
+                                                      {"target_skeleton", dir + "/t.skel.json"}}));
+  write_json_document(dir + "/parts.json", with_prov(segmentation_to_json(p.seg),
+                                                     {{"source_mesh", dir + "/s.off"},
+                                                      {"target_mesh", dir + "/t.off"},
+                                                      {"source_skeleton", dir + "/s.skel.json"},
+                                                      {"target_skeleton", dir + "/t.skel.json"},
+                                                      {"match", dir + "/match.json"}}));
   std::string out;
   const std::string meshes = " --source-mesh " + dir + "/s.off --target-mesh " + dir + "/t.off";
   ASSERT_EQ(xparam::testing::run_command(embed + " -q --parts " + dir + "/parts.json" + meshes +
-                                             " --out " + dir + "/embed.json", &out), 0)
+                                             " --out " + dir + "/embed.json",
+                                         &out),
+            0)
       << out;
   const std::string relax_args = " --parts " + dir + "/parts.json --source-skel " + dir +
                                  "/s.skel.json --target-skel " + dir + "/t.skel.json --match " +
                                  dir + "/match.json" + meshes + " --max-iterations 10";
-  ASSERT_EQ(xparam::testing::run_command(relax + " -q --embedding " + dir + "/embed.json" + relax_args +
-                                             " --out " + dir + "/relaxed.json", &out), 0)
+  ASSERT_EQ(xparam::testing::run_command(relax + " -q --embedding " + dir + "/embed.json" +
+                                             relax_args + " --out " + dir + "/relaxed.json",
+                                         &out),
+            0)
       << out;
   json r = read_json_document(dir + "/relaxed.json", "partmap", 1);
   PartMapSet maps = partmap_from_json(r, dir + "/relaxed.json");
   EXPECT_EQ(maps.parts.size(), 2u) << "two part maps";
-  EXPECT_EQ(provenance_input_hash(r, "embedding"), sha256_file(dir + "/embed.json")) << "embedding hash";
+  EXPECT_EQ(provenance_input_hash(r, "embedding"), sha256_file(dir + "/embed.json"))
+      << "embedding hash";
   // Byte-identical rerun.
-  ASSERT_EQ(xparam::testing::run_command(relax + " -q --embedding " + dir + "/embed.json" + relax_args +
-                                             " --out " + dir + "/relaxed2.json", &out), 0)
+  ASSERT_EQ(xparam::testing::run_command(relax + " -q --embedding " + dir + "/embed.json" +
+                                             relax_args + " --out " + dir + "/relaxed2.json",
+                                         &out),
+            0)
       << out;
   std::ifstream f1(dir + "/relaxed.json"), f2(dir + "/relaxed2.json");
-  std::string s1((std::istreambuf_iterator<char>(f1)), {}), s2((std::istreambuf_iterator<char>(f2)), {});
+  std::string s1((std::istreambuf_iterator<char>(f1)), {}),
+      s2((std::istreambuf_iterator<char>(f2)), {});
   EXPECT_EQ(s1, s2) << "reruns must be byte-identical";
   // An embedding made from another parts.json: exit 3 naming the embedding.
   Segmentation other = p.seg;
   std::swap(other.parts[0].matching_points, other.parts[1].matching_points);
-  write_json_document(dir + "/parts2.json", with_prov(segmentation_to_json(p.seg), {{"source_mesh", dir + "/s.off"}}));
+  write_json_document(dir + "/parts2.json",
+                      with_prov(segmentation_to_json(p.seg), {{"source_mesh", dir + "/s.off"}}));
   std::ofstream(dir + "/parts2.json", std::ios::app) << "\n";
   const int rc = xparam::testing::run_command(
-      relax + " -q --embedding " + dir + "/embed.json --parts " + dir + "/parts2.json --source-skel " +
-          dir + "/s.skel.json --target-skel " + dir + "/t.skel.json --match " + dir + "/match.json" +
-          meshes + " --out " + dir + "/relaxed3.json",
+      relax + " -q --embedding " + dir + "/embed.json --parts " + dir +
+          "/parts2.json --source-skel " + dir + "/s.skel.json --target-skel " + dir +
+          "/t.skel.json --match " + dir + "/match.json" + meshes + " --out " + dir +
+          "/relaxed3.json",
       &out);
   EXPECT_EQ(rc, 3) << "an embedding of a different parts.json must give exit 3: " << out;
-  EXPECT_NE(out.find("embed.json"), std::string::npos) << "the message names the embedding: " << out;
+  EXPECT_NE(out.find("embed.json"), std::string::npos)
+      << "the message names the embedding: " << out;
 }
 
 // Timing on larger capsules: XPARAM_BENCH_EDGE=0.02 (about 17k vertices) or 0.0075 (120k);
@@ -568,9 +603,11 @@ TEST(Relax, DISABLED_Bench) {
     PartMapSet maps = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
     const double total = tt.seconds();
     std::cerr << solver << ": relax " << total << " s wall;";
-    for (const auto& pm : maps.parts) std::cerr << " part " << pm.id << " " << pm.stats.iterations << " it";
+    for (const auto& pm : maps.parts)
+      std::cerr << " part " << pm.id << " " << pm.stats.iterations << " it";
     std::cerr << "\n";
-    std::vector<RelaxPartInput> in = prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+    std::vector<RelaxPartInput> in =
+        prepare_relax(p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
     RelaxTrace tr;
     relax_part(o, in[0], "part 0", &tr);
     std::cerr << "  part 0 (" << in[0].source.num_vertices() << " + " << in[0].target.num_vertices()
@@ -580,7 +617,9 @@ TEST(Relax, DISABLED_Bench) {
   }
 }
 
-TEST(Relax, DISABLED_Explore) {
+// The study behind the defaults of `step`, `patience` and `relax_target` (relax.h): accuracy of
+// the map between two meshings of a capsule against the number of iterations.
+TEST(Relax, DISABLED_StepStudy) {
   ShapeTransform tr;
   tr.rotation = random_rotation(3);
   tr.scale = 1.3;
@@ -594,11 +633,15 @@ TEST(Relax, DISABLED_Explore) {
         o.step = step;
         o.max_iterations = its;
         o.patience = 1000;
-        PartMapSet maps = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
-        std::cerr << (both ? "both" : "one ") << " step " << step << " its " << its << " best " << maps.parts[0].stats.best_iteration << "/" << maps.parts[1].stats.best_iteration;
+        PartMapSet maps =
+            run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
+        std::cerr << (both ? "both" : "one ") << " step " << step << " its " << its << " best "
+                  << maps.parts[0].stats.best_iteration << "/"
+                  << maps.parts[1].stats.best_iteration;
         for (const auto& pm : maps.parts) {
           const auto [mean, mx] = image_error(p, pm);
-          std::cerr << " | em " << pm.stats.mapping_error_final << " img " << mean / h << " max " << mx / h;
+          std::cerr << " | em " << pm.stats.mapping_error_final << " img " << mean / h << " max "
+                    << mx / h;
         }
         std::cerr << "\n";
       }

@@ -109,9 +109,11 @@ TEST(Smooth, IdenticalMeshesMapToIdentity) {
     worst = std::max(worst, (rp.map.position[static_cast<size_t>(v)] - m.V.row(v).transpose()).norm());
   std::printf("identity pair: worst error %.3g of the diagonal\n", worst / diag);
   EXPECT_LT(worst / diag, 2e-5) << "identity pair: worst vertex error relative to the diagonal";
-  for (int v = 0; v < m.num_vertices(); ++v)
-    if (r.status[static_cast<size_t>(v)] == SmoothStatus::kPartImage)
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    if (r.status[static_cast<size_t>(v)] == SmoothStatus::kPartImage) {
       EXPECT_EQ((r.position.row(v) - m.V.row(v)).norm(), 0.0) << "single-part vertex " << v << " moved";
+    }
+  }
 }
 
 TEST(Smooth, RigidCopyMapsToRigidMotion) {

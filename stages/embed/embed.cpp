@@ -45,7 +45,6 @@ void parallel_for_parts(int n, int threads, const std::function<void(int)>& work
     if (e) std::rethrow_exception(e);
 }
 
-
 Eigen::MatrixXd loop_points(const PartMesh& pm) {
   Eigen::MatrixXd P(static_cast<Eigen::Index>(pm.circle.size()), 3);
   for (size_t k = 0; k < pm.circle.size(); ++k)
@@ -89,8 +88,8 @@ void matched_circles(const PartMesh& source, const PartMesh& target,
                      const std::string& where, Eigen::MatrixXd* source_circle,
                      Eigen::MatrixXd* target_circle, std::vector<double>* angles) {
   if (mps.empty() || mps.size() > 2)
-    throw InvalidInputError(file, where + ": needs 1 or 2 matching points, has " +
-                                      std::to_string(mps.size()));
+    throw InvalidInputError(
+        file, where + ": needs 1 or 2 matching points, has " + std::to_string(mps.size()));
   std::vector<int> ps, pt;
   for (const auto& m : mps) {
     const int a = loop_position(source, m.source_vertex);
@@ -161,7 +160,8 @@ EmbeddedSide embed_part_side(const PartMesh& pm, const Eigen::MatrixXd& circle_u
       // eq. 3.7 then 3.6: w_ij / sigma_j, normalised per row.
       EdgeWeights w2 = w;
       for (int i = 0; i < n; ++i)
-        for (int e = w2.offset[static_cast<size_t>(i)]; e < w2.offset[static_cast<size_t>(i) + 1]; ++e)
+        for (int e = w2.offset[static_cast<size_t>(i)]; e < w2.offset[static_cast<size_t>(i) + 1];
+             ++e)
           w2.weight[static_cast<size_t>(e)] /= sr.vertex[w2.neighbor[static_cast<size_t>(e)]];
       normalize_rows(w2);
       Eigen::MatrixXd uv2 = uv;
@@ -184,7 +184,8 @@ EmbeddedSide embed_part_side(const PartMesh& pm, const Eigen::MatrixXd& circle_u
       log_verbose(label + ": stretch iteration " + std::to_string(st.iterations) + ", L2 stretch " +
                   fmt(sr.l2));
       if (decrease < options.stretch_min_decrease) {
-        st.stop_reason = "stretch decreased by less than " + fmt(100 * options.stretch_min_decrease) + "%";
+        st.stop_reason =
+            "stretch decreased by less than " + fmt(100 * options.stretch_min_decrease) + "%";
         break;
       }
     }
@@ -240,9 +241,9 @@ Embedding run_embed(const EmbedOptions& options, const Segmentation& seg, const 
     const int k = job / 2;
     const bool src = job % 2 == 0;
     const std::string label = "part " + std::to_string(k) + (src ? " source" : " target");
-    EmbeddedSide side = embed_part_side(src ? ms[static_cast<size_t>(k)] : mt[static_cast<size_t>(k)],
-                                        src ? cs[static_cast<size_t>(k)] : ct[static_cast<size_t>(k)],
-                                        options, label);
+    EmbeddedSide side = embed_part_side(
+        src ? ms[static_cast<size_t>(k)] : mt[static_cast<size_t>(k)],
+        src ? cs[static_cast<size_t>(k)] : ct[static_cast<size_t>(k)], options, label);
     (src ? emb.parts[static_cast<size_t>(k)].source : emb.parts[static_cast<size_t>(k)].target) =
         std::move(side);
   });
@@ -252,9 +253,9 @@ Embedding run_embed(const EmbedOptions& options, const Segmentation& seg, const 
       log_info("part " + std::to_string(p.id) + (s == 0 ? " source" : " target") + ": " +
                std::to_string(st.vertices) + " vertices (" + std::to_string(st.temporary_vertices) +
                " temporary), L2 stretch " + fmt(st.l2_stretch_initial) + " -> " +
-               fmt(st.l2_stretch_final) + " in " + std::to_string(st.iterations) +
-               " iterations (" + st.stop_reason + "), flipped " + std::to_string(st.flipped) +
-               ", degenerate " + std::to_string(st.degenerate));
+               fmt(st.l2_stretch_final) + " in " + std::to_string(st.iterations) + " iterations (" +
+               st.stop_reason + "), flipped " + std::to_string(st.flipped) + ", degenerate " +
+               std::to_string(st.degenerate));
     }
   return emb;
 }

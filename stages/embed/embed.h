@@ -23,7 +23,8 @@ struct EmbedOptions {
   /// iterations stop after the first one that lowers it by less than this fraction (or one that
   /// does not lower it at all, which is undone), or at the cap. So the stretch never increases.
   double stretch_min_decrease = 0.01;
-  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt" (common/disk_embedding.h).
+  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt"
+  /// (common/disk_embedding.h).
   std::string solver = "lu";
   /// Worker threads over the part sides (results do not depend on it).
   int threads = 2;

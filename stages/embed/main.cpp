@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
     LoadedMesh T = load_mesh(target_path, MeshLoadOptions());
     require_made_from(doc, parts_path, "source_mesh", source_path, S.sha256);
     require_made_from(doc, parts_path, "target_mesh", target_path, T.sha256);
-    Segmentation seg = parse_fields(parts_path, [&] { return segmentation_from_json(doc, parts_path); });
+    Segmentation seg =
+        parse_fields(parts_path, [&] { return segmentation_from_json(doc, parts_path); });
     Embedding emb = run_embed(o, seg, S.mesh, T.mesh, parts_path);
     Provenance prov("xparam-embed", json(o));
     prov.add_input("parts", parts_path);

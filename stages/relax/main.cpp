@@ -19,10 +19,11 @@ using namespace xparam;
 
 int main(int argc, char** argv) {
   StageApp app("xparam-relax",
-               "Relaxes every source part disk against its target disk by iterative reweighting "
-               "with the mapping error (target skeleton distance) and the stretch error (schema "
-               "xparam.partmap/1): for every source vertex of a part, its relaxed disk position "
-               "and its image on the target (face and barycentric coordinates).");
+               "Relaxes the part disks of every part pair against each other (source and, by "
+               "default, target) by iterative reweighting with the mapping error (skeleton "
+               "distance) and the stretch error (schema xparam.partmap/1): for every source "
+               "vertex of a part, its relaxed disk position and its image on the target (face "
+               "and barycentric coordinates).");
   std::string emb_path, parts_path, ssk_path, tsk_path, match_path, source_path, target_path,
       out_path;
   RelaxOptions o;
@@ -40,7 +41,8 @@ int main(int argc, char** argv) {
   app.add_param("--step", o.step,
                 "Exponent of the reweighting factor (1: eq. 3.8 as printed, which oscillates)");
   app.add_flag_param("--relax-target,!--no-relax-target", o.relax_target,
-                     "Relax the target disk too, symmetrically (else it stays as embedded)");
+                     "Relax the target disk too, symmetrically (the default; "
+                     "--no-relax-target keeps it as embedded)");
   app.add_param("--max-iterations", o.max_iterations, "Iteration cap per part");
   app.add_param("--displacement-tolerance", o.displacement_tolerance,
                 "Converged when the largest vertex move of an iteration is below this (unit "

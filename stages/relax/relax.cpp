@@ -6,8 +6,8 @@
 #include <exception>
 #include <functional>
 #include <iomanip>
-#include <sstream>
 #include <memory>
+#include <sstream>
 #include <thread>
 
 #include "common/disk_embedding.h"
@@ -57,9 +57,9 @@ struct Evaluation {
   std::vector<PointLocation> where;  // per local vertex, in the other disk
   Eigen::MatrixXd p2;                // #n by 3 other-skeleton points of the images
   StretchResult stretch;
-  double M = 1;                      // inlier mean of the vertex stretch
-  double mapping_error = 0;          // mean e_i over real vertices
-  double mean_stretch = 0;           // mean sigma_i over real vertices
+  double M = 1;              // inlier mean of the vertex stretch
+  double mapping_error = 0;  // mean e_i over real vertices
+  double mean_stretch = 0;   // mean sigma_i over real vertices
 };
 
 // One disk being relaxed against the other.
@@ -88,7 +88,9 @@ void init_side(Side& s, const PartMesh& pm, const Eigen::MatrixXd& uv, const Eig
   s.own_points = &own_points;
   s.invD = 1.0 / D;
   // w^0: mean-value weights of the embedded disk (2D): they reproduce it exactly.
-  s.w = mean_value_weights(uv, pm.mesh.F);
+  MeanValueReport mvr;
+  s.w = mean_value_weights(uv, pm.mesh.F, &mvr);
+  s.floored = mvr.floored_weights;
   normalize_rows(s.w);
   s.fixed.assign(static_cast<size_t>(pm.num_vertices()), 0);
   for (int c : pm.circle) s.fixed[static_cast<size_t>(c)] = 1;
@@ -111,7 +113,8 @@ void evaluate(Side& a, const Side& b) {
   ev.p2.resize(n, 3);
   const Eigen::MatrixXi& FB = b.mesh->mesh.F;
   for (int i = 0; i < n; ++i) {
-    const PointLocation loc = b.locator->locate(a.uv.row(i).transpose(), a.hint[static_cast<size_t>(i)]);
+    const PointLocation loc =
+        b.locator->locate(a.uv.row(i).transpose(), a.hint[static_cast<size_t>(i)]);
     a.hint[static_cast<size_t>(i)] = loc.face;
     ev.where[static_cast<size_t>(i)] = loc;
     Eigen::Vector3d p = Eigen::Vector3d::Zero();
@@ -286,8 +289,8 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     const int nflip = flips(us, both ? &ut : nullptr);
     if (trace) trace->flips.push_back(nflip);
     if (nflip > 0) {
-      log_warning(label + ": iteration " + std::to_string(it) + " folded " +
-                  std::to_string(nflip) + " triangles (numerical); undone, stopping");
+      log_warning(label + ": iteration " + std::to_string(it) + " folded " + std::to_string(nflip) +
+                  " triangles (numerical); undone, stopping");
       st.stop_reason = "iteration " + std::to_string(it) + " folded a disk (undone)";
       break;
     }
@@ -331,13 +334,13 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     }
     if (disp < o.displacement_tolerance && rel < o.energy_tolerance) {
       st.converged = true;
-      st.stop_reason = "converged (max displacement " + fmt(disp, 3) + ", energy change " +
-                       fmt(rel, 3) + ")";
+      st.stop_reason =
+          "converged (max displacement " + fmt(disp, 3) + ", energy change " + fmt(rel, 3) + ")";
       break;
     }
     if (it - best.it >= o.patience) {
-      st.stop_reason = "energy above its minimum (iteration " + std::to_string(best.it) +
-                       ") for " + std::to_string(o.patience) + " iterations";
+      st.stop_reason = "energy above its minimum (iteration " + std::to_string(best.it) + ") for " +
+                       std::to_string(o.patience) + " iterations";
       break;
     }
   }
@@ -421,11 +424,11 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
            " faces";
   };
   if (seg.source_vertices != source.num_vertices() || seg.source_faces != source.num_faces())
-    throw InvalidInputError(files.parts, "was made for a different source mesh (it has " +
-                                             counts(source) + ")");
+    throw InvalidInputError(files.parts,
+                            "was made for a different source mesh (it has " + counts(source) + ")");
   if (seg.target_vertices != target.num_vertices() || seg.target_faces != target.num_faces())
-    throw InvalidInputError(files.parts, "was made for a different target mesh (it has " +
-                                             counts(target) + ")");
+    throw InvalidInputError(files.parts,
+                            "was made for a different target mesh (it has " + counts(target) + ")");
   if (emb.source_vertices != source.num_vertices() || emb.source_faces != source.num_faces() ||
       emb.target_vertices != target.num_vertices() || emb.target_faces != target.num_faces())
     throw InvalidInputError(files.embedding, "was made for different meshes");
@@ -474,8 +477,8 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
         throw InvalidInputError(files.embedding, where + " " + side + " does not match " +
                                                      files.parts + " (re-run xparam-embed)");
       if (count_flips(es.uv, es.faces).total() > 0)
-        throw InvalidInputError(files.embedding, where + " " + side +
-                                                     " has flipped or degenerate triangles");
+        throw InvalidInputError(files.embedding,
+                                where + " " + side + " has flipped or degenerate triangles");
     };
     same(in.source, ep.source, "source");
     same(in.target, ep.target, "target");
@@ -488,22 +491,27 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
       for (int i = 0; i < pm.num_real_vertices; ++i)
         P.row(i) = of_global(pm.global_vertex[static_cast<size_t>(i)]).transpose();
       for (int i = pm.num_real_vertices; i < pm.num_vertices(); ++i) {
-        const auto& loop = loops[static_cast<size_t>(pm.temporary_loop[static_cast<size_t>(i)])].vertices;
+        const auto& loop =
+            loops[static_cast<size_t>(pm.temporary_loop[static_cast<size_t>(i)])].vertices;
         Eigen::Vector3d c = Eigen::Vector3d::Zero();
         for (int g : loop) c += of_global(g);
         P.row(i) = (c / static_cast<double>(loop.size())).transpose();
       }
     };
-    fill(in.source, p.source.boundaries,
-         [&](int g) { return goal_global[static_cast<size_t>(g)]; }, in.goal);
-    fill(in.target, p.target.boundaries,
-         [&](int g) { return tsk.vertex_coord[static_cast<size_t>(g)].point; },
-         in.target_skeleton_points);
-    fill(in.source, p.source.boundaries,
-         [&](int g) { return ssk.vertex_coord[static_cast<size_t>(g)].point; },
-         in.source_skeleton_points);
-    fill(in.target, p.target.boundaries,
-         [&](int g) { return target_goal_global[static_cast<size_t>(g)]; }, in.target_goal);
+    fill(
+        in.source, p.source.boundaries, [&](int g) { return goal_global[static_cast<size_t>(g)]; },
+        in.goal);
+    fill(
+        in.target, p.target.boundaries,
+        [&](int g) { return tsk.vertex_coord[static_cast<size_t>(g)].point; },
+        in.target_skeleton_points);
+    fill(
+        in.source, p.source.boundaries,
+        [&](int g) { return ssk.vertex_coord[static_cast<size_t>(g)].point; },
+        in.source_skeleton_points);
+    fill(
+        in.target, p.target.boundaries,
+        [&](int g) { return target_goal_global[static_cast<size_t>(g)]; }, in.target_goal);
     in.D_source = ssk.D;
   }
   return out;
@@ -514,8 +522,8 @@ PartMapSet run_relax(const RelaxOptions& options, const Segmentation& seg,
                      const Skeleton& source_skeleton, const Skeleton& target_skeleton,
                      const SkeletonMatch& match, const RelaxFiles& files) {
   disk_solver_kind_from_string(options.solver);  // validate early
-  std::vector<RelaxPartInput> inputs = prepare_relax(seg, embedding, source, target,
-                                                     source_skeleton, target_skeleton, match, files);
+  std::vector<RelaxPartInput> inputs =
+      prepare_relax(seg, embedding, source, target, source_skeleton, target_skeleton, match, files);
   PartMapSet out;
   out.source_vertices = source.num_vertices();
   out.source_faces = source.num_faces();

@@ -89,33 +89,33 @@ struct RelaxOptions {
   /// Every updated weight is kept at least this fraction of the largest weight of its row, so
   /// that repeated reweighting cannot underflow a weight to zero.
   double weight_floor = 1e-12;
-  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt" (common/disk_embedding.h).
+  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt"
+  /// (common/disk_embedding.h).
   std::string solver = "gmres-lu";
   /// Worker threads over the part pairs (results do not depend on it).
   int threads = 2;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxOptions, mapping_weight, stretch_weight, step,
-                                   relax_target, max_iterations,
-                                   displacement_tolerance, energy_tolerance, patience, weight_floor, solver,
-                                   threads)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RelaxOptions, mapping_weight, stretch_weight, step, relax_target,
+                                   max_iterations, displacement_tolerance, energy_tolerance,
+                                   patience, weight_floor, solver, threads)
 
 /// One part pair, ready to relax.
 struct RelaxPartInput {
-  PartMesh source;             ///< source local mesh (build_part_mesh)
-  PartMesh target;             ///< target local mesh
-  Eigen::MatrixXd source_uv;   ///< #source local by 2 embedded positions (valid embedding)
-  Eigen::MatrixXd target_uv;   ///< #target local by 2 embedded positions (valid embedding)
-  Eigen::MatrixXd goal;        ///< #source local by 3: p1, the target-skeleton point each source
-                               ///< vertex's skeleton coordinate maps to
+  PartMesh source;            ///< source local mesh (build_part_mesh)
+  PartMesh target;            ///< target local mesh
+  Eigen::MatrixXd source_uv;  ///< #source local by 2 embedded positions (valid embedding)
+  Eigen::MatrixXd target_uv;  ///< #target local by 2 embedded positions (valid embedding)
+  Eigen::MatrixXd goal;       ///< #source local by 3: p1, the target-skeleton point each source
+                              ///< vertex's skeleton coordinate maps to
   Eigen::MatrixXd target_skeleton_points;  ///< #target local by 3: skeleton point of each target
                                            ///< local vertex (vertex_coord[].point)
-  double D = 1;                ///< normaliser of the source's E_m: the target skeleton's D
+  double D = 1;  ///< normaliser of the source's E_m: the target skeleton's D
   // For relax_target (the roles swapped):
   Eigen::MatrixXd target_goal;  ///< #target local by 3: the source-skeleton point each target
                                 ///< vertex's skeleton coordinate maps to
   Eigen::MatrixXd source_skeleton_points;  ///< #source local by 3: skeleton point of each source
                                            ///< local vertex
-  double D_source = 1;          ///< normaliser of the target's E_m: the source skeleton's D
+  double D_source = 1;  ///< normaliser of the target's E_m: the source skeleton's D
 };
 
 /// Per-iteration record (for tests and benchmarks); entry 0 is the initial state. Mapping

@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <iomanip>
+#include <limits>
 #include <locale>
 #include <map>
 #include <sstream>
@@ -240,22 +241,61 @@ CornerUVs source_corner_uvs(const DiskAtlas& atlas, const Mesh& source, const Me
   const int nc = static_cast<int>(atlas.charts.size());
   for (int f = 0; f < nf; ++f) {
     Vector2d disk[3];
-    auto fits = [&](int c) {
+    bool inside[3] = {false, false, false};
+    auto corners_in = [&](int c) {
       const DiskChart& ch = atlas.charts[static_cast<size_t>(c)];
+      int n = 0;
       for (int k = 0; k < 3; ++k) {
         const int v = source.F(f, k);
-        if (!chart_coordinates(ch, target, map.target_face[static_cast<size_t>(v)],
-                               map.bary[static_cast<size_t>(v)], &disk[k]))
-          return false;
+        inside[k] = chart_coordinates(ch, target, map.target_face[static_cast<size_t>(v)],
+                                      map.bary[static_cast<size_t>(v)], &disk[k]);
+        n += inside[k];
       }
-      return true;
+      return n;
     };
     int chosen = -1;
     const int pref =
         f < static_cast<int>(preferred_chart.size()) ? preferred_chart[static_cast<size_t>(f)] : -1;
-    if (pref >= 0 && pref < nc && fits(pref)) chosen = pref;
+    const bool has_pref = pref >= 0 && pref < nc;
+    if (has_pref && corners_in(pref) == 3) chosen = pref;
     for (int c = 0; c < nc && chosen < 0; ++c)
-      if (c != pref && fits(c)) chosen = c;
+      if (c != pref && corners_in(c) == 3) chosen = c;
+    if (chosen < 0) {
+      // No chart holds all three images (a face straddling a part boundary wider than the
+      // overlap band): the chart holding most of them, the missing corners at the chart vertex
+      // nearest to their image.
+      int best = -1, best_n = 0;
+      auto consider = [&](int c) {
+        const int n = corners_in(c);
+        if (n > best_n) {
+          best_n = n;
+          best = c;
+        }
+      };
+      if (has_pref) consider(pref);
+      for (int c = 0; c < nc; ++c)
+        if (c != pref) consider(c);
+      if (best >= 0) {
+        chosen = best;
+        corners_in(best);
+        const DiskChart& ch = atlas.charts[static_cast<size_t>(best)];
+        for (int k = 0; k < 3; ++k) {
+          if (inside[k]) continue;
+          const Vector3d p = map.position[static_cast<size_t>(source.F(f, k))];
+          double d2 = std::numeric_limits<double>::infinity();
+          for (size_t l = 0; l < ch.global_vertex.size(); ++l) {
+            const int g = ch.global_vertex[l];
+            if (g < 0) continue;
+            const double d = (target.V.row(g).transpose() - p).squaredNorm();
+            if (d < d2) {
+              d2 = d;
+              disk[k] = ch.uv.row(static_cast<Eigen::Index>(l)).transpose();
+            }
+          }
+        }
+        ++out.approximated;
+      }
+    }
     out.face_chart[static_cast<size_t>(f)] = chosen;
     for (int k = 0; k < 3; ++k)
       out.uv.row(3 * f + k) =

@@ -8,7 +8,9 @@
 // Limitations: the target parts overlap (parts.json overlap bands), so a target face may lie in
 // several charts; each face uses one (its core part's when possible). A source face is given the
 // chart of its core part when all three corner images lie in that chart (else the first chart
-// holding all three); faces with no such chart get a neutral grey texel and are counted. Chart
+// holding all three); a face with no such chart (it straddles a part boundary wider than the
+// overlap band) uses the chart holding most of its corner images and snaps the others to that
+// chart's nearest vertex, and is counted. Chart
 // borders are texture seams: the colours agree across them (both charts bake the same solid
 // checker) but bilinear filtering at a border blends a few texels of dilated padding.
 #pragma once
@@ -63,6 +65,10 @@ struct CornerUVs {
   Eigen::MatrixXd uv;           ///< #3F by 2, row 3 f + k for corner k of face f
   std::vector<int> face_chart;  ///< #F: chart index used, -1 (no chart: the neutral texel)
   int unmapped = 0;             ///< faces with face_chart -1
+  /// Faces whose three corner images lie in no single chart: they use the chart holding most
+  /// of them, the other corners take the coordinates of that chart's vertex nearest to their
+  /// image (approximate near the chart's border).
+  int approximated = 0;
 };
 
 /// The target's own coordinates: each face in the chart of preferred_chart[f] (e.g. its core
@@ -72,7 +78,8 @@ CornerUVs target_corner_uvs(const DiskAtlas& atlas, const Mesh& target,
 
 /// The source's coordinates pulled back through `map`: corner k of face f gets the chart
 /// coordinates of the image of vertex F(f, k), all three in one chart (preferred_chart[f]
-/// first). `map` must have one entry per source vertex.
+/// first; see CornerUVs::approximated when no chart holds all three). `map` must have one entry
+/// per source vertex.
 CornerUVs source_corner_uvs(const DiskAtlas& atlas, const Mesh& source, const Mesh& target,
                             const SurfaceMap& map, const std::vector<int>& preferred_chart);
 

@@ -14,6 +14,7 @@
 #include "common/errors.h"
 #include "common/load_mesh.h"
 #include "common/log.h"
+#include "common/sha256.h"
 
 namespace xparam {
 namespace {
@@ -125,6 +126,11 @@ Inputs load_inputs(const ReportFiles& f) {
     require_made_from(doc, path, "target_mesh", f.target_mesh, in.target.sha256);
   };
 
+  // The intermediates must come from one run: each was made from the files given beside it.
+  auto made_from = [&](const json& doc, const std::string& path, const std::string& role,
+                       const std::string& input) {
+    if (!input.empty()) require_made_from(doc, path, role, input, sha256_file(input));
+  };
   auto stage_doc = [&](const std::string& label, const std::string& path, const std::string& kind,
                        int major) -> const json& {
     in.stages.push_back({label, path, read_json_document(path, kind, major)});
@@ -147,12 +153,15 @@ Inputs load_inputs(const ReportFiles& f) {
           f.target_skel, "was made for a mesh with " + std::to_string(in.tskel->mesh_vertices) +
                              " vertices, the target mesh has " + std::to_string(T.num_vertices()));
     const json md = stage_doc("skeleton match", f.match, "match", kMatchSchemaMajor);
+    made_from(md, f.match, "source_skeleton", f.source_skel);
+    made_from(md, f.match, "target_skeleton", f.target_skel);
     in.match = parse_fields(
         f.match, [&] { return skeleton_match_from_json(md, f.match, *in.sskel, *in.tskel); });
   }
   if (!f.parts.empty()) {
     const json pd = stage_doc("segmentation", f.parts, "parts", kPartsSchemaMajor);
     check_meshes(pd, f.parts);
+    made_from(pd, f.parts, "match", f.match);
     in.seg = parse_fields(f.parts, [&] { return segmentation_from_json(pd, f.parts); });
     require_mesh_counts(f.parts, "source", in.seg->source_vertices, in.seg->source_faces, S);
     require_mesh_counts(f.parts, "target", in.seg->target_vertices, in.seg->target_faces, T);
@@ -160,11 +169,14 @@ Inputs load_inputs(const ReportFiles& f) {
   if (!f.embedding.empty()) {
     const json ed = stage_doc("disk embedding", f.embedding, "embedding", kEmbeddingSchemaMajor);
     check_meshes(ed, f.embedding);
+    made_from(ed, f.embedding, "parts", f.parts);
     in.emb = parse_fields(f.embedding, [&] { return embedding_from_json(ed, f.embedding); });
     require_mesh_counts(f.embedding, "source", in.emb->source_vertices, in.emb->source_faces, S);
     require_mesh_counts(f.embedding, "target", in.emb->target_vertices, in.emb->target_faces, T);
     const json rd = stage_doc("relaxed part maps", f.partmap, "partmap", kPartMapSchemaMajor);
     check_meshes(rd, f.partmap);
+    made_from(rd, f.partmap, "embedding", f.embedding);
+    made_from(rd, f.partmap, "parts", f.parts);
     in.pmap = parse_fields(f.partmap, [&] { return partmap_from_json(rd, f.partmap); });
     require_mesh_counts(f.partmap, "source", in.pmap->source_vertices, in.pmap->source_faces, S);
     require_mesh_counts(f.partmap, "target", in.pmap->target_vertices, in.pmap->target_faces, T);
@@ -177,10 +189,13 @@ Inputs load_inputs(const ReportFiles& f) {
   if (!f.smoothed.empty()) {
     const json sd = stage_doc("smoothed map", f.smoothed, "smoothed", 1);
     check_meshes(sd, f.smoothed);
+    made_from(sd, f.smoothed, "partmap", f.partmap);
+    made_from(sd, f.smoothed, "parts", f.parts);
   }
   {
     const json& md = stage_doc("map", f.map, "map", kMapSchemaMajor);
     check_meshes(md, f.map);
+    made_from(md, f.map, "smoothed", f.smoothed);
     in.map_doc = md;
     in.map = parse_fields(
         f.map, [&] { return surface_map_from_json(in.map_doc, f.map, S.num_vertices(), T); });
@@ -188,6 +203,7 @@ Inputs load_inputs(const ReportFiles& f) {
   if (!f.metrics.empty()) {
     in.metrics = stage_doc("metrics", f.metrics, "metrics", 1);
     check_meshes(in.metrics, f.metrics);
+    made_from(in.metrics, f.metrics, "map", f.map);
   }
   if (!f.ground_truth_errors.empty()) {
     Eigen::VectorXd e =
@@ -475,9 +491,10 @@ const char* kStyle = R"(body{font-family:sans-serif;margin:24px;max-width:1240px
 h1{font-size:1.5em}h2{font-size:1.2em;margin-top:2em;border-bottom:1px solid #ccc}
 h3{font-size:1.0em}img{max-width:100%;height:auto;border:1px solid #ddd}
 table{border-collapse:collapse;margin:6px 0 14px 0;font-size:0.88em;max-width:100%}
-th,td{border:1px solid #ccc;padding:3px 7px;text-align:left;vertical-align:top;overflow-wrap:anywhere}
+th,td{border:1px solid #ccc;padding:3px 7px;text-align:left;vertical-align:top}
 th{background:#f3f3f3;font-weight:600}td.n{text-align:right;font-family:monospace}
-table.kv th{min-width:14em}p.note{color:#666;font-size:0.9em}nav a{margin-right:1em}
+table.kv th{min-width:14em}table.stages{table-layout:fixed;width:100%;font-size:0.8em}
+table.stages td{overflow-wrap:anywhere}p.note{color:#666;font-size:0.9em}nav a{margin-right:1em}
 .swatch{display:inline-block;width:1em;height:1em;border:1px solid #888;vertical-align:middle}
 )";
 
@@ -588,8 +605,10 @@ std::string timing_of(const json& prov) {
 
 std::string stages_html(const std::vector<StageDoc>& stages) {
   std::string s =
-      "<table><tr><th>file</th><th>tool / version</th><th>parameters</th><th>inputs</th>"
-      "<th>other provenance</th><th>timing</th></tr>\n";
+      "<table class=\"stages\"><colgroup><col style=\"width:13%\"><col style=\"width:11%\">"
+      "<col style=\"width:34%\"><col style=\"width:20%\"><col style=\"width:15%\">"
+      "<col style=\"width:7%\"></colgroup>\n<tr><th>file</th><th>tool / version</th>"
+      "<th>parameters</th><th>inputs</th><th>other provenance</th><th>timing</th></tr>\n";
   for (const StageDoc& d : stages) {
     const json prov = d.doc.contains("provenance") ? d.doc["provenance"] : json::object();
     s += "<tr><td><b>" + html_escape(d.label) + "</b><br>" + html_escape(basename(d.path)) +
@@ -600,7 +619,8 @@ std::string stages_html(const std::vector<StageDoc>& stages) {
     std::vector<std::pair<std::string, std::string>> rows;
     if (prov.contains("parameters")) flatten(prov["parameters"], "", rows);
     s += "<td>";
-    for (const auto& [k, v] : rows) s += html_escape(k + " = " + v) + "<br>";
+    for (size_t r = 0; r < rows.size(); ++r)
+      s += std::string(r ? " &middot; " : "") + html_escape(rows[r].first + "=" + rows[r].second);
     s += "</td><td>";
     if (prov.contains("inputs") && prov["inputs"].is_array())
       for (const auto& i : prov["inputs"]) {
@@ -1006,6 +1026,7 @@ ReportResult run_report(const ReportOptions& o, const ReportFiles& f) {
         source_corner_uvs(atlas, S, T, in.map, preferred(source_face_part, S.num_faces()));
     const CornerUVs tuv = target_corner_uvs(atlas, T, preferred(target_face_part, T.num_faces()));
     result.unmapped_uv_faces = suv.unmapped;
+    result.approximated_uv_faces = suv.approximated;
     auto preview = [&](const Mesh& mesh, const CornerUVs& uv) {
       return subdivided_soup(mesh, o.preview_subdivision, [&](int face, const Vector3d& b) {
         const Vector2d t = b[0] * uv.uv.row(3 * face).transpose() +
@@ -1032,8 +1053,11 @@ ReportResult run_report(const ReportOptions& o, const ReportFiles& f) {
         "coordinates of each corner's image, all three corners of a face in one chart). "
         "Below: both meshes rendered with those coordinates and the atlas (texture "
         "looked up per sub-triangle), which is what the exported OBJ shows in MeshLab or "
-        "Blender. Source faces without a chart holding all three corner images: " +
-        std::to_string(suv.unmapped) + " of " + std::to_string(S.num_faces()) +
+        "Blender. Source faces whose three corner images lie in no single chart: " +
+        std::to_string(suv.approximated) + " of " + std::to_string(S.num_faces()) +
+        " (they use the chart holding most of them, the other corners snapped to its "
+        "nearest vertex, so their texture is approximate); in no chart at all: " +
+        std::to_string(suv.unmapped) +
         " (neutral grey); target faces in no chart: " + std::to_string(tuv.unmapped) +
         ". Chart borders are texture seams (the colours agree, the coordinates jump), and "
         "the overlap bands between parts are covered by two charts of which each face "

@@ -71,7 +71,8 @@ struct ReportResult {
   std::vector<std::string> exported;  ///< OBJ/MTL/PNG paths written
   int flipped_faces = 0;              ///< source faces whose image is flipped (report's check)
   int degenerate_faces = 0;
-  int unmapped_uv_faces = -1;  ///< source faces without a chart (-1: no atlas built)
+  int unmapped_uv_faces = -1;      ///< source faces without a chart (-1: no atlas built)
+  int approximated_uv_faces = -1;  ///< source faces with snapped corners (CornerUVs)
   int checker_pieces_source = 0, checker_pieces_target = 0;
 };
 

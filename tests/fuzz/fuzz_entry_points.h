@@ -6,7 +6,9 @@
 // (read_json_document / parse_json_document + parse_fields around every *_from_json, and
 // load_mesh with the default options). It returns normally on success and on
 // InvalidInputError (the documented reaction to bad input); every other exception escapes, so
-// the caller sees it. Crashes, hangs and undefined behaviour are caught by the sanitizers.
+// the caller sees it. With XPARAM_FUZZ_VERBOSE set, whether each input was accepted or refused
+// (and why) is printed on stderr (to check that seeds are valid). Crashes, hangs and undefined
+// behaviour are caught by the sanitizers.
 //
 // The readers that validate against other inputs (match.json against two skeletons, map.json
 // against the source vertex count and the target mesh) get them from the context folder
@@ -108,7 +110,10 @@ template <typename F>
 void expect_valid_or_invalid_input(F&& f) {
   try {
     f();
-  } catch (const InvalidInputError&) {
+    if (std::getenv("XPARAM_FUZZ_VERBOSE")) std::fprintf(stderr, "xparam-fuzz: accepted\n");
+  } catch (const InvalidInputError& e) {
+    if (std::getenv("XPARAM_FUZZ_VERBOSE"))
+      std::fprintf(stderr, "xparam-fuzz: refused: %s\n", e.what());
   }
 }
 
