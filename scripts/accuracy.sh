@@ -12,7 +12,7 @@ if [ "${1:-}" = "--seed" ]; then seed="$2"; shift 2; fi
 pairs=("$@")
 [ ${#pairs[@]} -eq 0 ] && pairs=(wolf horse cat5k catlion lioncat)
 [ -d "$data" ] || { echo "accuracy: error: $data not found" >&2; exit 3; }
-base="$root/out/accuracy"
+base="${XPARAM_ACCURACY_OUT:-$root/out/accuracy}"
 mkdir -p "$base"
 [ "${XPARAM_NO_BUILD:-0}" = 1 ] || make -s -f "$root/Makefile.pipeline" build >/dev/null
 

@@ -7,6 +7,7 @@
 
 #include "../stages/reproject/reproject.h"
 #include "../stages/smooth/smooth.h"
+#include "common/aabb_tree.h"
 #include "common/mean_value_weights.h"
 #include "common/synthetic_shapes.h"
 
@@ -103,7 +104,7 @@ TEST(Smooth, IdenticalMeshesMapToIdentity) {
   int blended = 0;
   for (auto s : r.status) blended += s == SmoothStatus::kBlended;
   EXPECT_GT(blended, 0) << "the overlap band should be solved";
-  ReprojectResult rp = run_reproject(ReprojectOptions(), m, r.position);
+  ReprojectResult rp = run_reproject(ReprojectOptions(), m, m, r.position);
   double diag = bbox_diagonal(m), worst = 0;
   for (int v = 0; v < m.num_vertices(); ++v)
     worst = std::max(worst, (rp.map.position[static_cast<size_t>(v)] - m.V.row(v).transpose()).norm());
@@ -125,7 +126,7 @@ TEST(Smooth, RigidCopyMapsToRigidMotion) {
   Segmentation seg = split_in_two(m, 0.15);
   auto images = identity_images(m, seg);  // same connectivity: vertex v -> v
   SmoothResult r = smooth_part_boundaries(m, t, seg, images, mvc_matrix(m), SmoothOptions());
-  ReprojectResult rp = run_reproject(ReprojectOptions(), t, r.position);
+  ReprojectResult rp = run_reproject(ReprojectOptions(), m, t, r.position);
   double diag = bbox_diagonal(t), worst = 0;
   for (int v = 0; v < m.num_vertices(); ++v)
     worst = std::max(worst, (rp.map.position[static_cast<size_t>(v)] - t.V.row(v).transpose()).norm());
@@ -143,7 +144,7 @@ TEST(Smooth, FillsVerticesWithoutImage) {
   ASSERT_GT(hole.size(), 3u) << "test patch is empty";
   auto images = identity_images(m, seg, hole);
   SmoothResult r = smooth_part_boundaries(m, m, seg, images, mvc_matrix(m), SmoothOptions());
-  ReprojectResult rp = run_reproject(ReprojectOptions(), m, r.position);
+  ReprojectResult rp = run_reproject(ReprojectOptions(), m, m, r.position);
   double mean_edge = 0.05;
   for (int v : hole) {
     EXPECT_EQ(r.status[static_cast<size_t>(v)], SmoothStatus::kFilled) << "vertex " << v << " status";
@@ -162,14 +163,12 @@ TEST(Smooth, OverlapBlendIsContinuous) {
   std::vector<PartImages> imgs = images;
   // Re-express part 1's images as points shifted by s along X, projected back to the surface.
   {
-    ReprojectOptions ro;
-    Eigen::MatrixXd q(static_cast<int>(imgs[1].vertices.size()), 3);
-    for (size_t i = 0; i < imgs[1].vertices.size(); ++i)
-      q.row(static_cast<int>(i)) = m.V.row(imgs[1].vertices[i]) + Eigen::RowVector3d(s, 0, 0);
-    ReprojectResult pr = run_reproject(ro, m, q);
+    AabbTree tree(m);
     for (size_t i = 0; i < imgs[1].vertices.size(); ++i) {
-      imgs[1].target_face[i] = pr.map.target_face[i];
-      imgs[1].bary[i] = pr.map.bary[i];
+      const ClosestPoint cp =
+          tree.closest_point(m.V.row(imgs[1].vertices[i]).transpose() + Eigen::Vector3d(s, 0, 0));
+      imgs[1].target_face[i] = cp.face;
+      imgs[1].bary[i] = cp.bary;
     }
   }
   SmoothResult r = smooth_part_boundaries(m, m, seg, imgs, mvc_matrix(m), SmoothOptions());

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "common/aabb_tree.h"
+#include "common/map_orientation.h"
 #include "common/errors.h"
 #include "common/log.h"
 
@@ -157,14 +158,7 @@ EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, cons
   const double area_s = surface_area(source), area_t = surface_area(target);
   const double scale = area_s > 0.0 ? std::sqrt(area_t / area_s) : 1.0;
   const double min_source_area = kDegenerateArea * (nf ? area_s / nf : 0.0);
-  Eigen::MatrixXd tnormal(target.num_faces(), 3);
-  for (int f = 0; f < target.num_faces(); ++f) {
-    const Eigen::Vector3d a = target.V.row(target.F(f, 0)), b = target.V.row(target.F(f, 1)),
-                          c = target.V.row(target.F(f, 2));
-    const Eigen::Vector3d n = (b - a).cross(c - a);
-    const double len = n.norm();
-    tnormal.row(f) = len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
-  }
+  const Eigen::MatrixXd tnormal = face_unit_normals(target);
   res.flipped.assign(static_cast<size_t>(nf), 0);
   res.degenerate.assign(static_cast<size_t>(nf), 0);
   res.sigma1.assign(static_cast<size_t>(nf), kNaN);
@@ -198,14 +192,9 @@ EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, cons
       res.degenerate[fs] = 1;
       continue;
     }
-    // Target normal at the image: that of the target face closest to the image centroid. (The
-    // faces hit by the three corners are a poor reference in creases: with the identity map
-    // between two poses they disagree with the image triangle -- its own target face -- on a
-    // few dozen faces of a TOSCA horse.)
-    const ClosestPoint cp =
-        tree.closest_point((p0 + p1 + p2) / 3.0, map.target_face[static_cast<size_t>(v[0])]);
-    const Eigen::Vector3d ref = tnormal.row(cp.face).transpose();
-    if (n_img.dot(ref) < 0.0) {
+    // Against the target face closest to the image centroid (common/map_orientation.h).
+    if (image_triangle_flipped(tree, tnormal, p0, p1, p2,
+                               map.target_face[static_cast<size_t>(v[0])])) {
       res.flipped[fs] = 1;
       ++flipped;
     }

@@ -16,35 +16,54 @@ int main(int argc, char** argv) {
   ReprojectOptions opt;
   stage.add_input("--smoothed", smoothed_path, "smoothed.json from xparam-smooth");
   stage.add_input("--target-mesh", tgt_path, "target mesh");
-  stage.add_input("--source-mesh", src_path, "source mesh (needed for --ply)", false);
+  stage.add_input("--source-mesh", src_path, "source mesh (its faces drive the untangling and --ply)");
   stage.add_output("--out", out_path, "map.json (schema xparam.map/1)");
   stage.add_output("--ply", ply_path, "source connectivity at the mapped positions (PLY)", false);
   stage.add_param("--threads", opt.threads, "threads for the queries (0: all cores)");
+  stage.add_param("--untangle-rounds", opt.untangle.max_rounds,
+                  "rounds of local smoothing around flipped image triangles (0: off)");
+  stage.add_param("--untangle-rings", opt.untangle.rings,
+                  "rings of vertices around the flipped faces smoothed in the first round");
+  stage.add_param("--untangle-grow-every", opt.untangle.grow_every,
+                  "the ring count grows by one every this many rounds");
+  stage.add_param("--untangle-max-rings", opt.untangle.max_rings, "largest ring count");
+  stage.add_param("--untangle-passes", opt.untangle.passes, "smoothing passes per round");
+  stage.add_param("--untangle-search-rings", opt.untangle.search_rings,
+                  "target-face rings searched for a relocated vertex's new image");
+  stage.add_param("--untangle-patience", opt.untangle.patience,
+                  "stop after this many rounds without a new lowest flip count");
   return stage.run(argc, argv, [&] {
-    if (!ply_path.empty() && src_path.empty()) throw UsageError("--ply needs --source-mesh");
     LoadedMesh T = load_mesh(tgt_path);
     json sdoc = read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
     require_made_from(sdoc, smoothed_path, "target_mesh", tgt_path, T.sha256);
     SmoothedPositions sm = smoothed_from_json(sdoc, smoothed_path);
     if (sm.target_vertices != T.mesh.num_vertices() || sm.target_faces != T.mesh.num_faces())
       throw InvalidInputError(smoothed_path, "was made for a target of another size than " + tgt_path);
-    LoadedMesh S;
-    if (!src_path.empty()) {
-      S = load_mesh(src_path);
-      require_made_from(sdoc, smoothed_path, "source_mesh", src_path, S.sha256);
-      if (S.mesh.num_vertices() != sm.source_vertices)
-        throw InvalidInputError(smoothed_path, "has " + std::to_string(sm.source_vertices) +
-                                                   " vertices but " + src_path + " has " +
-                                                   std::to_string(S.mesh.num_vertices()));
-    }
-    ReprojectResult r = run_reproject(opt, T.mesh, sm.position);
+    LoadedMesh S = load_mesh(src_path);
+    require_made_from(sdoc, smoothed_path, "source_mesh", src_path, S.sha256);
+    if (S.mesh.num_vertices() != sm.source_vertices)
+      throw InvalidInputError(smoothed_path, "has " + std::to_string(sm.source_vertices) +
+                                                 " vertices but " + src_path + " has " +
+                                                 std::to_string(S.mesh.num_vertices()));
+    ReprojectResult r = run_reproject(opt, S.mesh, T.mesh, sm.position);
     log_info("reproject: " + std::to_string(r.map.size()) + " vertices, mean distance moved " +
              std::to_string(r.mean_distance) + ", max " + std::to_string(r.max_distance));
+    log_info("reproject: untangling: " + std::to_string(r.untangle.flipped_before) +
+             " flipped image triangles -> " + std::to_string(r.untangle.flipped_after) + " in " +
+             std::to_string(r.untangle.rounds) + " rounds, " +
+             std::to_string(r.untangle.moved_vertices) + " vertices moved (" +
+             std::to_string(r.untangle.relocated) + " relocations)");
     Provenance prov("xparam-reproject", reproject_options_to_json(opt));
     prov.add_input("smoothed", smoothed_path);
     prov.add_input("target_mesh", tgt_path, T.sha256);
-    if (!src_path.empty()) prov.add_input("source_mesh", src_path, S.sha256);
-    prov.set_extra("projection", {{"mean_distance", r.mean_distance}, {"max_distance", r.max_distance}});
+    prov.add_input("source_mesh", src_path, S.sha256);
+    prov.set_extra("projection", {{"mean_distance", r.mean_distance},
+                                  {"max_distance", r.max_distance},
+                                  {"flipped_before_untangle", r.untangle.flipped_before},
+                                  {"flipped_after_untangle", r.untangle.flipped_after},
+                                  {"untangle_rounds", r.untangle.rounds},
+                                  {"untangle_moved_vertices", r.untangle.moved_vertices},
+                                  {"untangle_relocations", r.untangle.relocated}});
     json doc = surface_map_to_json(r.map, T.mesh.num_faces(), prov.to_json());
     if (!ply_path.empty()) {
       Mesh on_target;

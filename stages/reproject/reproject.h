@@ -7,23 +7,39 @@
 #include "common/json_io.h"
 #include "common/map_io.h"
 #include "common/mesh.h"
+#include "common/untangle_map.h"
 
 namespace xparam {
 
 struct ReprojectOptions {
   int threads = 0;  ///< 0: all cores (the result does not depend on it)
+  /// After the projection, flipped image triangles are removed by local smoothing on the
+  /// target (common/untangle_map.h); max_rounds = 0 disables it.
+  UntangleOptions untangle;
 };
 
 struct ReprojectResult {
   SurfaceMap map;
   double max_distance = 0;   ///< largest distance moved onto the surface
   double mean_distance = 0;
+  UntangleStats untangle;
 };
 
-/// positions: #Vs by 3 deformed source vertices; target: the target mesh.
-ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& target,
-                              const Eigen::MatrixXd& positions);
+/// positions: #Vs by 3 deformed source vertices; source: the source mesh (#Vs vertices; its
+/// faces and geometry drive the untangling); target: the target mesh.
+ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& source,
+                              const Mesh& target, const Eigen::MatrixXd& positions);
 
-inline json reproject_options_to_json(const ReprojectOptions& o) { return {{"threads", o.threads}}; }
+inline json reproject_options_to_json(const ReprojectOptions& o) {
+  return {{"threads", o.threads},
+          {"untangle",
+           {{"max_rounds", o.untangle.max_rounds},
+            {"rings", o.untangle.rings},
+            {"grow_every", o.untangle.grow_every},
+            {"max_rings", o.untangle.max_rings},
+            {"passes", o.untangle.passes},
+            {"search_rings", o.untangle.search_rings},
+            {"patience", o.untangle.patience}}}};
+}
 
 }  // namespace xparam

@@ -46,7 +46,7 @@ for bad in empty truncated garbage nan nonmanifold open twocomp; do
   # The viewer draws meshes of several components on purpose.
   [ $bad != twocomp ] && expect3 "render $bad mesh" "$f" "$t/o.png" -- "$bin/xparam-render" --mesh "$f" --out "$t/o.png"
   expect3 "evaluate $bad source mesh" "$f" "$t/o.json" -- "$bin/xparam-evaluate" --source-mesh "$f" --target-mesh "$tgt" --map "$ok/map.json" --out "$t/o.json"
-  expect3 "reproject $bad target mesh" "$f" "$t/o.json" -- "$bin/xparam-reproject" --smoothed "$ok/smoothed.json" --target-mesh "$f" --out "$t/o.json"
+  expect3 "reproject $bad target mesh" "$f" "$t/o.json" -- "$bin/xparam-reproject" --smoothed "$ok/smoothed.json" --source-mesh "$src" --target-mesh "$f" --out "$t/o.json"
 done
 
 # --- broken JSON ----------------------------------------------------------------------------
@@ -77,7 +77,7 @@ expect3 "segment skeletons swapped" "$ok/target.skel.json" "$t/o.json" -- "$bin/
 expect3 "embed parts for another mesh" "$ok/parts.json" "$t/o.json" -- "$bin/xparam-embed" --parts "$ok/parts.json" --source-mesh "$other" --target-mesh "$tgt" --out "$t/o.json"
 expect3 "relax embedding for other parts" "$ok/embed.json" "$t/o.json" -- "$bin/xparam-relax" --embedding "$ok/embed.json" --parts "$j/other.parts.json" --source-skel "$ok/source.skel.json" --target-skel "$ok/target.skel.json" --match "$ok/match.json" --source-mesh "$src" --target-mesh "$tgt" --out "$t/o.json"
 expect3 "smooth partmap for other parts" "$ok/relaxed.json" "$t/o.json" -- "$bin/xparam-smooth" --parts "$j/other.parts.json" --partmap "$ok/relaxed.json" --source-mesh "$src" --target-mesh "$tgt" --out "$t/o.json"
-expect3 "reproject smoothed for another target" "$ok/smoothed.json" "$t/o.json" -- "$bin/xparam-reproject" --smoothed "$ok/smoothed.json" --target-mesh "$other" --out "$t/o.json"
+expect3 "reproject smoothed for another target" "$ok/smoothed.json" "$t/o.json" -- "$bin/xparam-reproject" --smoothed "$ok/smoothed.json" --source-mesh "$src" --target-mesh "$other" --out "$t/o.json"
 expect3 "evaluate map for another target" "$ok/map.json" "$t/o.json" -- "$bin/xparam-evaluate" --source-mesh "$src" --target-mesh "$other" --map "$ok/map.json" --out "$t/o.json"
 
 echo "$((n - fail)) passed, $fail failed" | sed 's/^/bad-inputs: /'

@@ -1,0 +1,278 @@
+#include "common/untangle_map.h"
+
+#include <algorithm>
+#include <limits>
+#include <string>
+
+#include "common/errors.h"
+#include "common/map_orientation.h"
+#include "common/mean_value_weights.h"
+
+namespace xparam {
+namespace {
+
+int count_flips(const Mesh& source, const std::vector<ClosestPoint>& images, const AabbTree& tree,
+                const Eigen::MatrixXd& normals, std::vector<char>* flags) {
+  std::vector<Eigen::Vector3d> p(images.size());
+  std::vector<int> f(images.size());
+  for (size_t i = 0; i < images.size(); ++i) {
+    p[i] = images[i].point;
+    f[i] = images[i].face;
+  }
+  *flags = flipped_image_faces(source.F, p, f, tree, normals);
+  return static_cast<int>(std::count(flags->begin(), flags->end(), 1));
+}
+
+// Vertex -> incident faces, compressed rows.
+struct VertexFaces {
+  std::vector<int> offset, face;
+  VertexFaces(const Eigen::MatrixXi& F, int nv) : offset(static_cast<size_t>(nv) + 1, 0) {
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) ++offset[static_cast<size_t>(F(f, k)) + 1];
+    for (int v = 0; v < nv; ++v) offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
+    face.resize(static_cast<size_t>(offset.back()));
+    std::vector<int> at(offset.begin(), offset.end() - 1);
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+      for (int k = 0; k < 3; ++k) face[static_cast<size_t>(at[static_cast<size_t>(F(f, k))]++)] = static_cast<int>(f);
+  }
+  template <class Fn>
+  void each(int v, Fn fn) const {
+    for (int i = offset[static_cast<size_t>(v)]; i < offset[static_cast<size_t>(v) + 1]; ++i)
+      fn(face[static_cast<size_t>(i)]);
+  }
+};
+
+// Flipped or zero-area image triangles among the faces around source vertex v when v's image
+// is at p.
+// Counting stops at `limit`.
+int incident_flips(int v, const Eigen::Vector3d& p, int p_face, const Mesh& source,
+                   const VertexFaces& sf, const std::vector<ClosestPoint>& images,
+                   const AabbTree& tree, const Eigen::MatrixXd& normals, int limit) {
+  int n = 0;
+  sf.each(v, [&](int f) {
+    if (n >= limit) return;
+    Eigen::Vector3d q[3];
+    int hint = -1;
+    for (int k = 0; k < 3; ++k) {
+      const int u = source.F(f, k);
+      q[k] = u == v ? p : images[static_cast<size_t>(u)].point;
+      if (k == 0) hint = u == v ? p_face : images[static_cast<size_t>(u)].face;
+    }
+    if ((q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
+        image_triangle_flipped(tree, normals, q[0], q[1], q[2], hint))
+      ++n;
+  });
+  return n;
+}
+
+// Relocates the vertices of flipped faces (see the header). Returns the moves accepted.
+int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& target,
+             const VertexFaces& sf, const VertexFaces& tf, const EdgeWeights& w,
+             const std::vector<char>& flags, const AabbTree& tree,
+             const Eigen::MatrixXd& normals, std::vector<ClosestPoint>& images,
+             std::vector<int>* moved) {
+  std::vector<int> verts;
+  for (Eigen::Index f = 0; f < source.F.rows(); ++f)
+    if (flags[static_cast<size_t>(f)])
+      for (int k = 0; k < 3; ++k) verts.push_back(source.F(f, k));
+  std::sort(verts.begin(), verts.end());
+  verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
+  struct Candidate {
+    double dist;
+    int face;
+    Eigen::Vector3d bary, point;
+  };
+  std::vector<Candidate> cands;
+  std::vector<int> ring, seen_mark(static_cast<size_t>(target.num_faces()), -1);
+  int accepted = 0, stamp = 0;
+  for (int v : verts) {
+    ClosestPoint& img = images[static_cast<size_t>(v)];
+    const int now = incident_flips(v, img.point, img.face, source, sf, images, tree, normals,
+                                   std::numeric_limits<int>::max());
+    if (now == 0) continue;
+    Eigen::Vector3d avg = Eigen::Vector3d::Zero();
+    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
+      avg += w.weight[static_cast<size_t>(e)] *
+             images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+    // Target faces within search_rings rings (through shared vertices) of the current face.
+    ++stamp;
+    ring.assign(1, img.face);
+    seen_mark[static_cast<size_t>(img.face)] = stamp;
+    size_t begin = 0;
+    for (int r = 0; r < options.search_rings; ++r) {
+      const size_t end = ring.size();
+      for (size_t i = begin; i < end; ++i)
+        for (int k = 0; k < 3; ++k)
+          tf.each(target.F(ring[i], k), [&](int g) {
+            if (seen_mark[static_cast<size_t>(g)] != stamp) {
+              seen_mark[static_cast<size_t>(g)] = stamp;
+              ring.push_back(g);
+            }
+          });
+      begin = end;
+    }
+    // Candidates sorted by distance to the average: the first one with fewer flips than every
+    // earlier one wins ties, so evaluation stops as soon as a flip-free candidate is found and
+    // counting stops as soon as a candidate cannot beat the best so far.
+    cands.clear();
+    {
+      const ClosestPoint cp = tree.closest_point(avg, img.face);
+      if (cp.face >= 0) cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
+    }
+    for (int g : ring) {
+      for (int k = -1; k < 3; ++k) {
+        Eigen::Vector3d b = Eigen::Vector3d::Constant(k < 0 ? 1.0 / 3.0 : 1.0 / 6.0);
+        if (k >= 0) b[k] = 2.0 / 3.0;
+        const Eigen::Vector3d p = b[0] * target.V.row(target.F(g, 0)).transpose() +
+                                  b[1] * target.V.row(target.F(g, 1)).transpose() +
+                                  b[2] * target.V.row(target.F(g, 2)).transpose();
+        cands.push_back({(p - avg).squaredNorm(), g, b, p});
+      }
+    }
+    std::stable_sort(cands.begin(), cands.end(),
+                     [](const Candidate& a, const Candidate& b) { return a.dist < b.dist; });
+    ClosestPoint best = img;
+    int best_flips = now;
+    for (const Candidate& c : cands) {
+      const int fl = incident_flips(v, c.point, c.face, source, sf, images, tree, normals, best_flips);
+      if (fl < best_flips) {
+        best_flips = fl;
+        best.face = c.face;
+        best.bary = c.bary;
+        best.point = c.point;
+        best.sq_distance = 0.0;
+        if (fl == 0) break;
+      }
+    }
+    if (best_flips < now) {
+      img = best;
+      ++accepted;
+      moved->push_back(v);
+    }
+  }
+  return accepted;
+}
+
+}  // namespace
+
+UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
+                           const AabbTree& tree, const Eigen::MatrixXd& target_normals,
+                           std::vector<ClosestPoint>& images) {
+  const int nv = source.num_vertices();
+  if (static_cast<int>(images.size()) != nv)
+    throw AlgorithmError("untangle_map: " + std::to_string(images.size()) + " images for " +
+                         std::to_string(nv) + " source vertices");
+  if (options.max_rounds < 0 || options.rings < 0 || options.grow_every < 1 ||
+      options.max_rings < options.rings || options.passes < 1 || options.search_rings < 0)
+    throw UsageError("untangle_map: invalid options (need max_rounds >= 0, 0 <= rings <= "
+                     "max_rings, grow_every >= 1, passes >= 1, search_rings >= 0)");
+  UntangleStats st;
+  std::vector<char> flags;
+  st.flipped_before = count_flips(source, images, tree, target_normals, &flags);
+  st.flipped_after = st.flipped_before;
+  if (st.flipped_before == 0 || options.max_rounds == 0) return st;
+
+  EdgeWeights w = mean_value_weights(source.V, source.F);
+  normalize_rows(w);
+  const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
+  const std::vector<ClosestPoint> input = images;
+  int flips = st.flipped_before;
+  // Re-evaluates the flags of the faces around the given vertices; returns the new total.
+  std::vector<int> face_mark(static_cast<size_t>(source.num_faces()), -1);
+  int face_stamp = 0;
+  auto refresh = [&](const std::vector<int>& verts) {
+    ++face_stamp;
+    for (int v : verts)
+      sf.each(v, [&](int f) {
+        if (face_mark[static_cast<size_t>(f)] == face_stamp) return;
+        face_mark[static_cast<size_t>(f)] = face_stamp;
+        Eigen::Vector3d q[3];
+        for (int k = 0; k < 3; ++k) q[k] = images[static_cast<size_t>(source.F(f, k))].point;
+        const char now = (q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
+                         image_triangle_flipped(tree, target_normals, q[0], q[1], q[2],
+                                                images[static_cast<size_t>(source.F(f, 0))].face);
+        // Zero-area images count here (relocation avoids them) but not in flipped_image_faces.
+        flips += now - flags[static_cast<size_t>(f)];
+        flags[static_cast<size_t>(f)] = now;
+      });
+    return flips;
+  };
+  std::vector<int> mark(static_cast<size_t>(nv), -1);
+  std::vector<int> region;
+  std::vector<ClosestPoint> best = images;
+  int best_flips = flips, stall = 0;
+  for (int round = 0; round < options.max_rounds && flips > 0; ++round) {
+    ++st.rounds;
+    const int rings = std::min(options.max_rings, options.rings + round / options.grow_every);
+    region.clear();
+    for (Eigen::Index f = 0; f < source.F.rows(); ++f) {
+      if (!flags[static_cast<size_t>(f)]) continue;
+      for (int k = 0; k < 3; ++k) {
+        const int v = source.F(f, k);
+        if (mark[static_cast<size_t>(v)] != round) {
+          mark[static_cast<size_t>(v)] = round;
+          region.push_back(v);
+        }
+      }
+    }
+    size_t begin = 0;
+    for (int r = 0; r < rings; ++r) {
+      const size_t end = region.size();
+      for (size_t k = begin; k < end; ++k) {
+        const int v = region[k];
+        for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
+             ++e) {
+          const int u = w.neighbor[static_cast<size_t>(e)];
+          if (mark[static_cast<size_t>(u)] != round) {
+            mark[static_cast<size_t>(u)] = round;
+            region.push_back(u);
+          }
+        }
+      }
+      begin = end;
+    }
+    std::sort(region.begin(), region.end());
+    for (int pass = 0; pass < options.passes; ++pass) {
+      for (int v : region) {
+        Eigen::Vector3d avg = Eigen::Vector3d::Zero();
+        for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
+             ++e)
+          avg += w.weight[static_cast<size_t>(e)] *
+                 images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+        ClosestPoint& img = images[static_cast<size_t>(v)];
+        const ClosestPoint cp = tree.closest_point(avg, img.face);
+        // Never jump across a thin sheet (both sides of an ear are close to the average).
+        if (cp.face < 0 || target_normals.row(cp.face).dot(target_normals.row(img.face)) < 0.0)
+          continue;
+        img = cp;
+      }
+    }
+    // Smoothing may add flips for a while (it is how relocation gets out of local minima);
+    // the best state is kept.
+    refresh(region);
+    // Relocation of the vertices of the faces still flipped (never adds flips).
+    if (flips > 0) {
+      std::vector<int> moved;
+      st.relocated += relocate(options, source, target, sf, tf, w, flags, tree, target_normals,
+                               images, &moved);
+      refresh(moved);
+    }
+    if (flips < best_flips) {
+      best_flips = flips;
+      best = images;
+      stall = 0;
+    } else if (++stall >= options.patience) {
+      break;
+    }
+  }
+  images = best;
+  // Report with the evaluation's convention (zero-area images are not flips there).
+  st.flipped_after = count_flips(source, images, tree, target_normals, &flags);
+  for (int v = 0; v < nv; ++v)
+    if (images[static_cast<size_t>(v)].face != input[static_cast<size_t>(v)].face ||
+        images[static_cast<size_t>(v)].point != input[static_cast<size_t>(v)].point)
+      ++st.moved_vertices;
+  return st;
+}
+
+}  // namespace xparam

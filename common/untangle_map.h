@@ -1,0 +1,58 @@
+// Untangling of a surface map: removes flipped image triangles by smoothing the map locally
+// around them, on the target surface (each moved vertex is re-projected onto it).
+//
+// A map that is fold-free in every part's disk domain can still have image triangles whose
+// chord (the flat triangle through the three image points) faces against the target surface:
+// where a source triangle straddles a sharp target crease (ear tips, eyelids, hooves), or where
+// the smoothed part boundaries are rough. Each round finds the flipped faces, takes their
+// vertices plus a few rings, and moves every one of them to the mean-value average of its
+// neighbours' images, re-projected onto the target. Rounds grow the neighbourhood of faces that
+// stay flipped. Vertices of faces that smoothing leaves flipped are then relocated one at a
+// time: among candidate images (the smoothed one, and the corners and centroids of the target
+// faces within a few rings of the current image) the one that leaves the fewest incident image
+// triangles flipped, ties going to the one closest to the mean-value average of its neighbours.
+// Relocation only changes a vertex's incident triangles and never increases their flips. The
+// state with the fewest flips is kept, so the step never makes a map worse by its own measure.
+#pragma once
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "common/aabb_tree.h"
+#include "common/mesh.h"
+
+namespace xparam {
+
+struct UntangleOptions {
+  /// Rounds of (find flipped faces, smooth around them); 0 disables the step.
+  int max_rounds = 60;
+  /// Rings of vertices around the flipped faces smoothed in the first round.
+  int rings = 1;
+  /// The ring count grows by one every this many rounds (while faces stay flipped) ...
+  int grow_every = 6;
+  /// ... up to this many rings.
+  int max_rings = 6;
+  /// Gauss-Seidel passes over the smoothed vertices per round.
+  int passes = 3;
+  /// Target-face rings around a vertex's current image searched for relocation candidates.
+  int search_rings = 2;
+  /// Stop after this many rounds without a new lowest flip count.
+  int patience = 10;
+};
+
+struct UntangleStats {
+  int flipped_before = 0;  ///< flipped image triangles of the input map
+  int flipped_after = 0;   ///< ... of the output map
+  int rounds = 0;          ///< rounds run
+  int moved_vertices = 0;  ///< vertices whose image the output changed
+  int relocated = 0;       ///< relocation moves accepted
+};
+
+/// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh
+/// and tree its AABB tree; target_normals: #F(target) by 3 unit face normals; images: one point
+/// on the target per source vertex (#Vs), updated in place.
+UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
+                           const AabbTree& tree, const Eigen::MatrixXd& target_normals,
+                           std::vector<ClosestPoint>& images);
+
+}  // namespace xparam

@@ -1,0 +1,108 @@
+// untangle_map / map_orientation: the flip test agrees with analytic cases, and untangling
+// removes folds planted into an identity map without disturbing the map elsewhere.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "common/aabb_tree.h"
+#include "common/errors.h"
+#include "common/map_orientation.h"
+#include "common/synthetic_shapes.h"
+#include "common/untangle_map.h"
+
+using namespace xparam;
+
+namespace {
+
+std::vector<ClosestPoint> identity_images(const Mesh& m, const AabbTree& tree) {
+  std::vector<ClosestPoint> img(static_cast<size_t>(m.num_vertices()));
+  for (int v = 0; v < m.num_vertices(); ++v) img[static_cast<size_t>(v)] = tree.closest_point(m.V.row(v).transpose());
+  return img;
+}
+
+int flips_of(const Mesh& m, const std::vector<ClosestPoint>& img, const AabbTree& tree,
+             const Eigen::MatrixXd& n) {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<int> f;
+  for (const auto& c : img) {
+    p.push_back(c.point);
+    f.push_back(c.face);
+  }
+  std::vector<char> fl = flipped_image_faces(m.F, p, f, tree, n);
+  return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
+}
+
+}  // namespace
+
+TEST(MapOrientation, TriangleOrientationAgainstAPlane) {
+  Mesh plane;
+  plane.V.resize(4, 3);
+  plane.V << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0;
+  plane.F.resize(2, 3);
+  plane.F << 0, 1, 2, 0, 2, 3;
+  AabbTree tree(plane);
+  Eigen::MatrixXd n = face_unit_normals(plane);
+  EXPECT_NEAR(n(0, 2), 1.0, 1e-12) << "the plane's normal should be +z";
+  const Eigen::Vector3d a(0.2, 0.2, 0), b(0.8, 0.2, 0), c(0.5, 0.7, 0);
+  EXPECT_FALSE(image_triangle_flipped(tree, n, a, b, c, -1)) << "a counter-clockwise triangle is not flipped";
+  EXPECT_TRUE(image_triangle_flipped(tree, n, a, c, b, -1)) << "a clockwise triangle is flipped";
+}
+
+TEST(UntangleMap, IdentityHasNoFlipsAndIsLeftAlone) {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree(m);
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+  UntangleStats st = untangle_map(UntangleOptions(), m, m, tree, n, img);
+  EXPECT_EQ(st.flipped_before, 0) << "the identity map has no flipped triangles";
+  EXPECT_EQ(st.moved_vertices, 0) << "untangling must not touch a fold-free map";
+}
+
+TEST(UntangleMap, RemovesPlantedFolds) {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree(m);
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+  // Fold the map: send a handful of well-separated vertices to the image of a neighbour's
+  // neighbour (past their ring), which flips their incident triangles.
+  std::vector<int> planted;
+  for (int f = 0; f < m.num_faces() && planted.size() < 6; f += m.num_faces() / 7) {
+    const int v = m.F(f, 0), u = m.F(f, 1), w = m.F(f, 2);
+    // Reflect v across the midpoint of its opposite edge (u, w): the face turns over.
+    const Eigen::Vector3d q = img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
+                              img[static_cast<size_t>(v)].point;
+    img[static_cast<size_t>(v)] = tree.closest_point(q);
+    planted.push_back(v);
+  }
+  const int before = flips_of(m, img, tree, n);
+  ASSERT_GT(before, 0) << "the planted folds should flip triangles";
+  UntangleStats st = untangle_map(UntangleOptions(), m, m, tree, n, img);
+  EXPECT_EQ(st.flipped_before, before) << "the stats should count the input's flips";
+  EXPECT_EQ(st.flipped_after, 0) << "every planted fold should be removed";
+  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the returned map still has flipped triangles";
+  // Far from the folds the map is still the identity, and near them it is close to it.
+  double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm(), worst = 0;
+  for (int v = 0; v < m.num_vertices(); ++v)
+    worst = std::max(worst, (img[static_cast<size_t>(v)].point - m.V.row(v).transpose()).norm());
+  EXPECT_LT(worst / diag, 0.05) << "untangling moved a vertex too far from its true image";
+  EXPECT_LT(st.moved_vertices, m.num_vertices() / 4) << "untangling should stay local";
+}
+
+TEST(UntangleMap, DisabledAndBadOptions) {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree(m);
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+  std::swap(img[0], img[1]);
+  UntangleOptions off;
+  off.max_rounds = 0;
+  std::vector<ClosestPoint> copy = img;
+  UntangleStats st = untangle_map(off, m, m, tree, n, copy);
+  EXPECT_EQ(st.moved_vertices, 0) << "max_rounds = 0 must leave the map as it is";
+  UntangleOptions bad;
+  bad.passes = 0;
+  EXPECT_THROW(untangle_map(bad, m, m, tree, n, copy), UsageError) << "passes = 0 must be refused";
+  std::vector<ClosestPoint> short_images(3);
+  EXPECT_THROW(untangle_map(UntangleOptions(), m, m, tree, n, short_images), AlgorithmError)
+      << "an image count that does not match the source must be refused";
+}
