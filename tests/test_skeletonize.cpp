@@ -391,6 +391,35 @@ TEST(Finalize, PrunesShortTerminalBranchesAndEmptyNodes) {
   EXPECT_GE(st.removed_empty_nodes, 1) << "the empty node should be removed";
 }
 
+TEST(Finalize, StraightensExcursions) {
+  // A straight raw skeleton along the capsule axis whose nodes 9..11 ran off along a collapsed
+  // sheet (to x = 1.2 near the far cap, inside the capsule) and came back: long steps in and out of the run,
+  // brackets 8 and 12 close together. Finalize must put them back on the line 8-12.
+  const Mesh& m = capsule().mesh;
+  RawSkeleton raw;
+  for (int k = 0; k <= 20; ++k) raw.node_positions.push_back(Eigen::Vector3d(-1.0 + 0.1 * k, 0, 0));
+  for (int k = 9; k <= 11; ++k) raw.node_positions[static_cast<size_t>(k)] = Eigen::Vector3d(1.2, 0.1, 0.0);
+  for (int k = 0; k < 20; ++k) raw.edges.push_back({k, k + 1});
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const double x = std::clamp(m.V(i, 0), -1.0, 1.0);
+    raw.vertex_node.push_back(static_cast<int>(std::lround((x + 1.0) / 0.1)));
+  }
+  FinalizeStats st;
+  const Skeleton s = finalize_skeleton(m, raw, FinalizeOptions(), &st);
+  check_invariants(m, s, "capsule with an excursion");
+  EXPECT_EQ(st.excursion_nodes, 3) << "the three nodes of the excursion should be straightened";
+  for (const auto& n : s.nodes)
+    EXPECT_LT(std::abs(n.position.y()), 1e-9) << "node " << n.id << " is still off the axis";
+  ASSERT_EQ(s.branches.size(), 1u) << "one branch";
+  EXPECT_NEAR(s.branches[0].length, 2.0, 1e-9) << "the branch should be the straight axis";
+  FinalizeOptions off;
+  off.excursion_jump_ratio = 0;
+  FinalizeStats st_off;
+  const Skeleton s_off = finalize_skeleton(m, raw, off, &st_off);
+  EXPECT_EQ(st_off.excursion_nodes, 0) << "excursion_jump_ratio = 0 must turn the step off";
+  EXPECT_GT(s_off.branches[0].length, 2.5) << "without the step the excursion stays";
+}
+
 // ---------------------------------------------------------------------------------------------
 TEST(Skeletonize, SmallExamples) {
   struct Case {

@@ -657,6 +657,57 @@ int mesh_genus(const Mesh& mesh) {
 
 }  // namespace
 
+namespace {
+
+// Excursions along a branch: a run of nodes entered and left by long steps whose two bracketing
+// nodes are close to each other (the contracted curve went out along a collapsed sheet and came
+// back: long straight edges through or outside the body in the skeleton's picture). The run's
+// positions are replaced by the straight interpolation between its bracketing nodes, by index.
+// A step is long if it exceeds `jump_ratio` times the branch's median step; the run is an
+// excursion if the bracket is shorter than half the shorter of its two long steps, and both
+// bracketing nodes are interior nodes of the branch. Returns the nodes moved.
+int remove_excursions(Graph& g, const View& view, double jump_ratio) {
+  int moved = 0;
+  for (const SkeletonBranch& b : view.s.branches) {
+    const size_t n = b.nodes.size();
+    if (n < 4) continue;
+    std::vector<int> gi(n);
+    for (size_t i = 0; i < n; ++i) gi[i] = view.to_graph[static_cast<size_t>(b.nodes[i])];
+    std::vector<double> step(n - 1);
+    for (size_t i = 0; i + 1 < n; ++i)
+      step[i] = (g.pos[static_cast<size_t>(gi[i + 1])] - g.pos[static_cast<size_t>(gi[i])]).norm();
+    std::vector<double> sorted = step;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    if (!(median > 0)) continue;
+    // Both bracketing nodes are interior: next to a feature node a V-shaped start is how a
+    // branch leaves a misplaced junction, not an excursion (seen at a TOSCA wolf's ear).
+    for (size_t in = 1; in + 1 < n; ++in) {
+      if (step[in] <= jump_ratio * median) continue;
+      // Find the first long step after `in` whose far node comes back close to node `in`.
+      for (size_t out = in + 1; out + 2 < n; ++out) {
+        if (step[out] <= jump_ratio * median) continue;
+        const Vec3& a = g.pos[static_cast<size_t>(gi[in])];
+        const Vec3& c = g.pos[static_cast<size_t>(gi[out + 1])];
+        if ((c - a).norm() < 0.5 * std::min(step[in], step[out])) {
+          for (size_t k = in + 1; k <= out; ++k) {
+            const double t = static_cast<double>(k - in) / static_cast<double>(out + 1 - in);
+            g.pos[static_cast<size_t>(gi[k])] = (1 - t) * a + t * c;
+            ++moved;
+          }
+          for (size_t k = in; k <= out; ++k)
+            step[k] = (g.pos[static_cast<size_t>(gi[k + 1])] - g.pos[static_cast<size_t>(gi[k])]).norm();
+          in = out;
+        }
+        break;
+      }
+    }
+  }
+  return moved;
+}
+
+}  // namespace
+
 Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const FinalizeOptions& opt,
                            FinalizeStats* stats) {
   const int nv = mesh.num_vertices();
@@ -714,6 +765,10 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
     if (!empty) break;
   }
   view = make_view(g);
+  if (opt.excursion_jump_ratio > 0) {
+    st.excursion_nodes = remove_excursions(g, view, opt.excursion_jump_ratio);
+    if (st.excursion_nodes > 0) view = make_view(g);
+  }
   for (const auto& n : view.s.nodes)
     if (n.vertices.empty())
       log_warning("finalize_skeleton: node " + std::to_string(n.id) + " owns no surface vertex");
@@ -741,7 +796,7 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
        << st.removed_empty_nodes << " empty nodes, pruned " << st.pruned_branches
        << " branches, relabelled " << st.relabelled_vertices << " vertices, cut "
        << st.removed_cycle_edges << " cycle edges, moved " << st.nodes_moved_inside
-       << " nodes inside";
+       << " nodes inside, straightened " << st.excursion_nodes << " excursion nodes";
     log_verbose(os.str());
   }
   if (stats) *stats = st;

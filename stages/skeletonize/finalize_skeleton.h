@@ -32,6 +32,10 @@ struct FinalizeOptions {
   /// the node's vertices if that is inside, else a point just inside the closest surface point.
   /// "centroid": prefer the centroid whenever it is inside and not much closer to the surface.
   std::string centring = "inside";
+  /// Excursions: along a branch, a run of nodes entered and left by steps longer than this many
+  /// times the branch's median step, whose bracketing nodes are close to each other (the curve
+  /// ran out along a collapsed sheet and back), is straightened between its brackets. 0: off.
+  double excursion_jump_ratio = 8.0;
   /// Half-width, in branch segments, of the window around a vertex's node on which its position
   /// is projected for the continuous coordinate.
   int projection_window = 3;
@@ -39,7 +43,7 @@ struct FinalizeOptions {
   int coordinate_smoothing = 4;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(FinalizeOptions, prune_length_ratio, prune_min_slenderness,
-                                   prune_vertex_fraction, prune_min_vertices, centring,
+                                   prune_vertex_fraction, prune_min_vertices, centring, excursion_jump_ratio,
                                    projection_window, coordinate_smoothing)
 
 /// What finalize did (for logs and tests).
@@ -50,6 +54,7 @@ struct FinalizeStats {
   int relabelled_vertices = 0;  ///< vertices moved to another branch to keep regions connected
   int removed_cycle_edges = 0;
   int nodes_moved_inside = 0;  ///< node placements that were outside the surface, moved in
+  int excursion_nodes = 0;     ///< nodes of branch excursions straightened
   int nodes_outside = 0;       ///< nodes every inside candidate failed for (should be 0)
 };
 

@@ -66,6 +66,9 @@ int main(int argc, char** argv) {
   app.add_param("--centring", f.centring,
                 "Node placement: inside (keep the method's position when inside the surface) or "
                 "centroid (prefer the centroid of the node's vertices)");
+  app.add_param("--excursion-jump-ratio", f.excursion_jump_ratio,
+                "Straighten branch excursions entered and left by steps this many times the "
+                "branch's median step (0: off)");
   app.add_param("--projection-window", f.projection_window,
                 "Half-width (segments) of the window for the continuous coordinate projection");
   app.add_param("--coordinate-smoothing", f.coordinate_smoothing,
