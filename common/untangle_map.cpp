@@ -47,10 +47,12 @@ struct VertexFaces {
 // Counting stops at `limit`.
 int incident_flips(int v, const Eigen::Vector3d& p, int p_face, const Mesh& source,
                    const VertexFaces& sf, const std::vector<ClosestPoint>& images,
-                   const AabbTree& tree, const Eigen::MatrixXd& normals, int limit) {
+                   const AabbTree& tree, const Eigen::MatrixXd& normals, int limit,
+                   long long* queries) {
   int n = 0;
   sf.each(v, [&](int f) {
     if (n >= limit) return;
+    ++*queries;
     Eigen::Vector3d q[3];
     int hint = -1;
     for (int k = 0; k < 3; ++k) {
@@ -70,7 +72,7 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
              const VertexFaces& sf, const VertexFaces& tf, const EdgeWeights& w,
              const std::vector<char>& flags, const AabbTree& tree,
              const Eigen::MatrixXd& normals, std::vector<ClosestPoint>& images,
-             std::vector<int>* moved) {
+             std::vector<int>* moved, long long* queries, long long budget) {
   std::vector<int> verts;
   for (Eigen::Index f = 0; f < source.F.rows(); ++f)
     if (flags[static_cast<size_t>(f)])
@@ -86,9 +88,10 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
   std::vector<int> ring, seen_mark(static_cast<size_t>(target.num_faces()), -1);
   int accepted = 0, stamp = 0;
   for (int v : verts) {
+    if (*queries > budget) break;
     ClosestPoint& img = images[static_cast<size_t>(v)];
     const int now = incident_flips(v, img.point, img.face, source, sf, images, tree, normals,
-                                   std::numeric_limits<int>::max());
+                                   std::numeric_limits<int>::max(), queries);
     if (now == 0) continue;
     Eigen::Vector3d avg = Eigen::Vector3d::Zero();
     for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
@@ -133,8 +136,11 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
                      [](const Candidate& a, const Candidate& b) { return a.dist < b.dist; });
     ClosestPoint best = img;
     int best_flips = now;
+    if (cands.size() > static_cast<size_t>(options.max_candidates))
+      cands.resize(static_cast<size_t>(options.max_candidates));
     for (const Candidate& c : cands) {
-      const int fl = incident_flips(v, c.point, c.face, source, sf, images, tree, normals, best_flips);
+      const int fl = incident_flips(v, c.point, c.face, source, sf, images, tree, normals, best_flips,
+                                     queries);
       if (fl < best_flips) {
         best_flips = fl;
         best.face = c.face;
@@ -177,6 +183,8 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
   const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
   const std::vector<ClosestPoint> input = images;
   int flips = st.flipped_before;
+  long long queries = 0;
+  const long long budget = static_cast<long long>(options.query_budget) * nv;
   // Re-evaluates the flags of the faces around the given vertices; returns the new total.
   std::vector<int> face_mark(static_cast<size_t>(source.num_faces()), -1);
   int face_stamp = 0;
@@ -186,6 +194,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
       sf.each(v, [&](int f) {
         if (face_mark[static_cast<size_t>(f)] == face_stamp) return;
         face_mark[static_cast<size_t>(f)] = face_stamp;
+        ++queries;
         Eigen::Vector3d q[3];
         for (int k = 0; k < 3; ++k) q[k] = images[static_cast<size_t>(source.F(f, k))].point;
         const char now = (q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
@@ -201,7 +210,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
   std::vector<int> region;
   std::vector<ClosestPoint> best = images;
   int best_flips = flips, stall = 0;
-  for (int round = 0; round < options.max_rounds && flips > 0; ++round) {
+  for (int round = 0; round < options.max_rounds && flips > 0 && queries <= budget; ++round) {
     ++st.rounds;
     const int rings = std::min(options.max_rings, options.rings + round / options.grow_every);
     region.clear();
@@ -254,7 +263,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
     if (flips > 0) {
       std::vector<int> moved;
       st.relocated += relocate(options, source, target, sf, tf, w, flags, tree, target_normals,
-                               images, &moved);
+                               images, &moved, &queries, budget);
       refresh(moved);
     }
     if (flips < best_flips) {
@@ -268,6 +277,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
   images = best;
   // Report with the evaluation's convention (zero-area images are not flips there).
   st.flipped_after = count_flips(source, images, tree, target_normals, &flags);
+  st.budget_exhausted = queries > budget;
   for (int v = 0; v < nv; ++v)
     if (images[static_cast<size_t>(v)].face != input[static_cast<size_t>(v)].face ||
         images[static_cast<size_t>(v)].point != input[static_cast<size_t>(v)].point)

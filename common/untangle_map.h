@@ -36,6 +36,12 @@ struct UntangleOptions {
   int passes = 3;
   /// Target-face rings around a vertex's current image searched for relocation candidates.
   int search_rings = 2;
+  /// Relocation candidates evaluated per vertex (the nearest to the neighbours' average).
+  int max_candidates = 96;
+  /// Work budget: flip tests (one closest-point query each) per source vertex, over the whole
+  /// step; when it is spent the step stops with the best state so far. Bounds the time on maps
+  /// with many folds (measured about 0.3 us per test).
+  int query_budget = 100;
   /// Stop after this many rounds without a new lowest flip count.
   int patience = 10;
 };
@@ -46,6 +52,7 @@ struct UntangleStats {
   int rounds = 0;          ///< rounds run
   int moved_vertices = 0;  ///< vertices whose image the output changed
   int relocated = 0;       ///< relocation moves accepted
+  bool budget_exhausted = false;  ///< stopped because UntangleOptions::query_budget was spent
 };
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh

@@ -30,6 +30,10 @@ int main(int argc, char** argv) {
   stage.add_param("--untangle-passes", opt.untangle.passes, "smoothing passes per round");
   stage.add_param("--untangle-search-rings", opt.untangle.search_rings,
                   "target-face rings searched for a relocated vertex's new image");
+  stage.add_param("--untangle-candidates", opt.untangle.max_candidates,
+                  "relocation candidates evaluated per vertex (nearest to the neighbours' average)");
+  stage.add_param("--untangle-budget", opt.untangle.query_budget,
+                  "flip tests per source vertex the untangling may spend in total");
   stage.add_param("--untangle-patience", opt.untangle.patience,
                   "stop after this many rounds without a new lowest flip count");
   return stage.run(argc, argv, [&] {
@@ -52,7 +56,8 @@ int main(int argc, char** argv) {
              " flipped image triangles -> " + std::to_string(r.untangle.flipped_after) + " in " +
              std::to_string(r.untangle.rounds) + " rounds, " +
              std::to_string(r.untangle.moved_vertices) + " vertices moved (" +
-             std::to_string(r.untangle.relocated) + " relocations)");
+             std::to_string(r.untangle.relocated) + " relocations)" +
+             (r.untangle.budget_exhausted ? ", work budget spent" : ""));
     Provenance prov("xparam-reproject", reproject_options_to_json(opt));
     prov.add_input("smoothed", smoothed_path);
     prov.add_input("target_mesh", tgt_path, T.sha256);
@@ -63,7 +68,8 @@ int main(int argc, char** argv) {
                                   {"flipped_after_untangle", r.untangle.flipped_after},
                                   {"untangle_rounds", r.untangle.rounds},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},
-                                  {"untangle_relocations", r.untangle.relocated}});
+                                  {"untangle_relocations", r.untangle.relocated},
+                                  {"untangle_budget_exhausted", r.untangle.budget_exhausted}});
     json doc = surface_map_to_json(r.map, T.mesh.num_faces(), prov.to_json());
     if (!ply_path.empty()) {
       Mesh on_target;
