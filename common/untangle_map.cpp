@@ -1,6 +1,7 @@
 #include "common/untangle_map.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <string>
 
@@ -72,7 +73,7 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
              const VertexFaces& sf, const VertexFaces& tf, const EdgeWeights& w,
              const std::vector<char>& flags, const AabbTree& tree,
              const Eigen::MatrixXd& normals, std::vector<ClosestPoint>& images,
-             std::vector<int>* moved, long long* queries, long long budget) {
+             std::vector<int>* moved, long long* queries, long long budget, double target_edge) {
   std::vector<int> verts;
   for (Eigen::Index f = 0; f < source.F.rows(); ++f)
     if (flags[static_cast<size_t>(f)])
@@ -102,7 +103,16 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
     ring.assign(1, img.face);
     seen_mark[static_cast<size_t>(img.face)] = stamp;
     size_t begin = 0;
-    for (int r = 0; r < options.search_rings; ++r) {
+    // Coarse sources on fine targets: search as far as the vertex's image edges reach.
+    double reach = 0;
+    int deg = 0;
+    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e, ++deg)
+      reach += (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point).norm();
+    const int rings = std::max(
+        options.search_rings,
+        std::min(options.max_search_rings,
+                 deg > 0 ? static_cast<int>(std::ceil(reach / deg / target_edge)) : 0));
+    for (int r = 0; r < rings; ++r) {
       const size_t end = ring.size();
       for (size_t i = begin; i < end; ++i)
         for (int k = 0; k < 3; ++k)
@@ -184,7 +194,15 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
   const std::vector<ClosestPoint> input = images;
   int flips = st.flipped_before;
   long long queries = 0;
-  const long long budget = static_cast<long long>(options.query_budget) * nv;
+  double target_edge = 0;
+  for (int f = 0; f < target.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      target_edge += (target.V.row(target.F(f, k)) - target.V.row(target.F(f, (k + 1) % 3))).norm();
+  target_edge = target.num_faces() > 0 ? target_edge / (3.0 * target.num_faces()) : 1.0;
+  if (!(target_edge > 0)) target_edge = 1.0;
+  const long long budget =
+      std::max(static_cast<long long>(options.query_budget) * std::max(nv, target.num_vertices()),
+               options.min_query_budget);
   // Re-evaluates the flags of the faces around the given vertices; returns the new total.
   std::vector<int> face_mark(static_cast<size_t>(source.num_faces()), -1);
   int face_stamp = 0;
@@ -263,7 +281,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
     if (flips > 0) {
       std::vector<int> moved;
       st.relocated += relocate(options, source, target, sf, tf, w, flags, tree, target_normals,
-                               images, &moved, &queries, budget);
+                               images, &moved, &queries, budget, target_edge);
       refresh(moved);
     }
     if (flips < best_flips) {

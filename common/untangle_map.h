@@ -36,12 +36,17 @@ struct UntangleOptions {
   int passes = 3;
   /// Target-face rings around a vertex's current image searched for relocation candidates.
   int search_rings = 2;
+  /// ... more where the vertex's image edges are longer than the target's mean edge (a coarse
+  /// source on a fine target): as many rings as its mean image edge spans, up to this.
+  int max_search_rings = 6;
   /// Relocation candidates evaluated per vertex (the nearest to the neighbours' average).
   int max_candidates = 96;
-  /// Work budget: flip tests (one closest-point query each) per source vertex, over the whole
+  /// Work budget: flip tests (one closest-point query each) per vertex, over the whole
   /// step; when it is spent the step stops with the best state so far. Bounds the time on maps
   /// with many folds (measured about 0.3 us per test).
-  int query_budget = 100;
+  int query_budget = 200;
+  /// ... per vertex of the larger mesh, and at least this many in all.
+  long long min_query_budget = 2000000;
   /// Stop after this many rounds without a new lowest flip count.
   int patience = 10;
 };

@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   stage.add_param("--untangle-passes", opt.untangle.passes, "smoothing passes per round");
   stage.add_param("--untangle-search-rings", opt.untangle.search_rings,
                   "target-face rings searched for a relocated vertex's new image");
+  stage.add_param("--untangle-max-search-rings", opt.untangle.max_search_rings,
+                  "... more where a vertex's image edges span more target edges, up to this");
   stage.add_param("--untangle-candidates", opt.untangle.max_candidates,
                   "relocation candidates evaluated per vertex (nearest to the neighbours' average)");
   stage.add_param("--untangle-budget", opt.untangle.query_budget,

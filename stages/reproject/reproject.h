@@ -39,6 +39,7 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
             {"max_rings", o.untangle.max_rings},
             {"passes", o.untangle.passes},
             {"search_rings", o.untangle.search_rings},
+            {"max_search_rings", o.untangle.max_search_rings},
             {"patience", o.untangle.patience},
             {"max_candidates", o.untangle.max_candidates},
             {"query_budget", o.untangle.query_budget}}}};
