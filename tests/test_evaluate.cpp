@@ -16,6 +16,7 @@
 #include "common/mesh_io.h"
 #include "stages/evaluate/evaluate.h"
 #include "stages/evaluate/ground_truth.h"
+#include "stages/report/report.h"
 #include "test_support.h"
 
 using namespace xparam;
@@ -442,6 +443,172 @@ TEST(Evaluate, VtsReaderOnTosca5k) {
   write_text(dir, "c.vts", "0\n1\n");
   EXPECT_THROW(read_ground_truth(dir + "/c.vts," + dir + "/b.vts", s, t), InvalidInputError)
       << ".vts ids are 1-based: 0 is out of range";
+}
+
+// Per-vertex errors (EvaluateOptions::vertex_errors, xparam-evaluate --errors-out): every
+// vertex with a ground-truth pair gets a value whatever --samples is, in source vertex order,
+// the metrics are unchanged, and the text is what xparam-report --ground-truth-errors reads.
+TEST(Evaluate, PerVertexErrorsGroundTruthAgainstItselfAreAllZero) {
+  const Mesh s = icosphere(3);
+  const SurfaceMap map = identity_map(s, s);
+  const GroundTruth gt = ground_truth_from_map(map, "map");
+  EvaluateOptions opt;
+  opt.samples = 50;
+  const EvaluateResult plain = run_evaluate(opt, s, s, map, &gt, nullptr);
+  opt.vertex_errors = true;
+  for (const bool geodesic : {false, true}) {
+    opt.vertex_errors_geodesic = geodesic;
+    const std::string kind = geodesic ? "geodesic" : "Euclidean";
+    const EvaluateResult r = run_evaluate(opt, s, s, map, &gt, nullptr);
+    ASSERT_EQ(r.vertex_errors.size(), static_cast<size_t>(s.num_vertices()))
+        << kind << " per-vertex errors: not one value per source vertex";
+    EXPECT_EQ(r.vertex_errors_count, s.num_vertices())
+        << kind << " per-vertex errors: not every vertex with ground truth has a value "
+        << "(samples = 50)";
+    for (int v = 0; v < s.num_vertices(); ++v)
+      ASSERT_EQ(r.vertex_errors[static_cast<size_t>(v)], 0.0)
+          << kind << " per-vertex error of the ground truth against itself is not 0 at vertex "
+          << v;
+    EXPECT_EQ(r.metrics.dump(), plain.metrics.dump())
+        << "asking for per-vertex errors changed the metrics (metrics.json must not depend on it)";
+    EXPECT_EQ(r.evaluated.size(), 50u) << "the metrics' sample size changed";
+  }
+}
+
+TEST(Evaluate, PerVertexErrorsOfARotatedMapArePositiveAndInVertexOrder) {
+  const Mesh s = icosphere(3);
+  const double angle = 0.25;
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const SurfaceMap map =
+      projected_map(s, s, [&](Eigen::Vector3d p) { return Eigen::Vector3d(R * p); });
+  // Ground truth on every other vertex only: the rest must be NaN.
+  GroundTruth gt = ground_truth_from_map(identity_map(s, s), "identity");
+  GroundTruth half;
+  half.format = gt.format;
+  for (int k = 0; k < gt.size(); ++k)
+    if (gt.source_vertex[static_cast<size_t>(k)] % 2 == 0) {
+      half.source_vertex.push_back(gt.source_vertex[static_cast<size_t>(k)]);
+      half.target.push_back(gt.target[static_cast<size_t>(k)]);
+    }
+  EvaluateOptions opt;
+  opt.samples = 40;
+  opt.vertex_errors = true;
+  // Default: Euclidean per-vertex errors (the chord 2 r sin(angle / 2), r = distance from the
+  // z axis: the rotation moves a vertex along its latitude circle); geodesic on request (the
+  // great-circle distance 2 asin(r sin(angle / 2))).
+  for (const bool geodesic : {false, true}) {
+    opt.vertex_errors_geodesic = geodesic;
+    const EvaluateResult r = run_evaluate(opt, s, s, map, &half, nullptr);
+    const std::string kind = geodesic ? "geodesic" : "Euclidean";
+    ASSERT_EQ(r.vertex_errors.size(), static_cast<size_t>(s.num_vertices()))
+        << kind << " per-vertex errors: not one value per source vertex";
+    EXPECT_EQ(r.vertex_errors_geodesic, geodesic) << "per-vertex errors: wrong distance kind";
+    EXPECT_EQ(r.vertex_errors_count, half.size())
+        << kind << " per-vertex errors: count differs from the vertices with ground truth";
+    const double norm = gt_block(r)["normalisation"].get<double>();
+    int checked = 0;
+    for (int v = 0; v < s.num_vertices(); ++v) {
+      const double e = r.vertex_errors[static_cast<size_t>(v)];
+      if (v % 2 == 1) {
+        ASSERT_TRUE(std::isnan(e)) << "vertex " << v << " has no ground truth but error " << e;
+        continue;
+      }
+      ASSERT_TRUE(std::isfinite(e)) << "vertex " << v << " has ground truth but no error";
+      const double rho = std::hypot(s.V(v, 0), s.V(v, 1));
+      const double chord = 2.0 * rho * std::sin(angle / 2);
+      const double expect = geodesic ? 2.0 * std::asin(std::min(1.0, chord / 2)) : chord;
+      if (rho > 0.3) {
+        EXPECT_GT(e, 0.0) << kind << ": a rotated map has zero error at vertex " << v;
+        EXPECT_NEAR(e * norm, expect, 0.05 * expect + 0.005)
+            << kind << " per-vertex error at vertex " << v
+            << " is not its own (wrong order or value)";
+        ++checked;
+      }
+    }
+    EXPECT_GT(checked, 150) << "too few vertices checked";
+    if (geodesic)  // at the sampled vertices exactly the metrics' sample
+      for (size_t j = 0; j < r.evaluated.size(); ++j) {
+        const int v = half.source_vertex[static_cast<size_t>(r.evaluated[j])];
+        EXPECT_EQ(r.vertex_errors[static_cast<size_t>(v)], r.errors[j])
+            << "per-vertex error at sampled vertex " << v << " differs from the metrics' sample";
+      }
+  }
+  opt.vertex_errors_geodesic = true;
+  const EvaluateResult r = run_evaluate(opt, s, s, map, &half, nullptr);
+
+  // The text: '#' header lines saying what the values are, then one line per vertex, read back
+  // by the report's reader to the same values.
+  const std::string text = format_vertex_errors(r);
+  const std::vector<std::string> header = leading_comments(text);
+  ASSERT_GE(header.size(), 2u) << "errors file: no header describing the values";
+  std::string all;
+  for (const auto& h : header) all += h + "\n";
+  EXPECT_NE(all.find("geodesic"), std::string::npos)
+      << "header does not name the distance: " << all;
+  EXPECT_NE(all.find("sqrt(target area)"), std::string::npos)
+      << "header does not name the normalisation: " << all;
+  const Eigen::VectorXd back = parse_vertex_values(text, "errors.txt");
+  ASSERT_EQ(back.size(), s.num_vertices())
+      << "xparam-report reads a different number of values from the errors file";
+  for (int v = 0; v < s.num_vertices(); ++v) {
+    const double e = r.vertex_errors[static_cast<size_t>(v)];
+    if (std::isnan(e))
+      ASSERT_TRUE(std::isnan(back[v])) << "errors file: NaN at vertex " << v << " not kept";
+    else
+      ASSERT_NEAR(back[v], e, 1e-8 * std::max(1.0, e)) << "errors file: value of vertex " << v;
+  }
+  EXPECT_EQ(format_vertex_errors(run_evaluate(opt, s, s, map, &half, nullptr)), text)
+      << "errors file not deterministic";
+
+  // Euclidean errors (the default, or when the metrics are Euclidean), said so in the header.
+  opt.vertex_errors_geodesic = false;
+  const std::string euclidean_text =
+      format_vertex_errors(run_evaluate(opt, s, s, map, &half, nullptr));
+  EXPECT_NE(euclidean_text.find("Euclidean"), std::string::npos)
+      << "Euclidean errors file does not say so";
+  EXPECT_NE(euclidean_text.find("lower bound of the geodesic"), std::string::npos)
+      << "Euclidean errors file beside geodesic metrics does not say what they are";
+  opt.euclidean = true;
+  opt.vertex_errors_geodesic = true;
+  const EvaluateResult e = run_evaluate(opt, s, s, map, &half, nullptr);
+  EXPECT_EQ(e.vertex_errors_count, half.size()) << "Euclidean per-vertex errors: count";
+  EXPECT_FALSE(e.vertex_errors_geodesic) << "--euclidean metrics must give Euclidean errors";
+  for (size_t j = 0; j < e.evaluated.size(); ++j)
+    EXPECT_EQ(e.vertex_errors[static_cast<size_t>(
+                  half.source_vertex[static_cast<size_t>(e.evaluated[j])])],
+              e.errors[j])
+        << "Euclidean metrics: per-vertex error differs from the sample";
+}
+
+TEST(Evaluate, CliErrorsOutWritesOneValuePerVertex) {
+  if (!have_binary()) GTEST_SKIP() << "xparam-evaluate not built";
+  const std::string dir = temp_dir("eval-errors-cli");
+  const Mesh s = icosphere(2);
+  write_mesh(dir + "/s.off", s);
+  write_json_document(dir + "/map.json",
+                      surface_map_to_json(identity_map(s, s), s.num_faces(), json::object()));
+  const std::string base = stage_binary("evaluate") + " -q --source-mesh " + dir +
+                           "/s.off --target-mesh " + dir + "/s.off --map " + dir + "/map.json";
+  std::string out;
+  EXPECT_EQ(run_command(base + " --out " + dir + "/m0.json --errors-out " + dir + "/e0.txt", &out),
+            2)
+      << "--errors-out without --ground-truth must be a usage error: " << out;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/e0.txt")) << "errors file written on a usage error";
+  ASSERT_EQ(run_command(base + " --ground-truth identity --samples 10 --out " + dir +
+                            "/m.json --errors-out " + dir + "/e.txt",
+                        &out),
+            0)
+      << out;
+  ASSERT_EQ(
+      run_command(base + " --ground-truth identity --samples 10 --out " + dir + "/m2.json", &out),
+      0)
+      << out;
+  EXPECT_EQ(slurp(dir + "/m.json"), slurp(dir + "/m2.json"))
+      << "metrics.json differs with and without --errors-out";
+  const Eigen::VectorXd e = parse_vertex_values(slurp(dir + "/e.txt"), "e.txt");
+  ASSERT_EQ(e.size(), s.num_vertices()) << "errors file: not one value per source vertex";
+  for (int v = 0; v < e.size(); ++v)
+    ASSERT_EQ(e[v], 0.0) << "CLI errors file: identity against identity is not 0 at vertex " << v;
 }
 
 TEST(Evaluate, CliRejectsBadInputWithExitCode3) {

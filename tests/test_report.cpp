@@ -406,6 +406,77 @@ TEST(Report, IdentityPairWritesAPageWhoseImagesExist) {
   EXPECT_THROW(run_report(o, bad), UsageError) << "--match without skeletons must be refused";
 }
 
+TEST(Report, TimingFilesAndErrorsHeaderAppearOnThePage) {
+  set_log_level(LogLevel::kQuiet);
+  EXPECT_EQ(parse_timing_seconds("# wall-clock seconds of x\n12.5\n"), 12.5)
+      << "timing file with a comment line not read";
+  EXPECT_EQ(parse_timing_seconds("0.25"), 0.25) << "timing file without newline not read";
+  EXPECT_TRUE(std::isnan(parse_timing_seconds("# only a comment\n"))) << "empty timing file";
+  EXPECT_TRUE(std::isnan(parse_timing_seconds("soon\n"))) << "garbage timing file";
+  EXPECT_TRUE(std::isnan(parse_timing_seconds("-3\n"))) << "negative wall time accepted";
+  const std::vector<std::string> c = leading_comments("# first\n#second\n1\n# not leading\n");
+  ASSERT_EQ(c.size(), 2u) << "leading comments: only the lines before the first value";
+  EXPECT_EQ(c[0], "first") << "leading comments: '# ' not stripped";
+  EXPECT_EQ(c[1], "second") << "leading comments: '#' not stripped";
+
+  const std::string dir = temp_dir("report_timings");
+  CapsuleOptions co;
+  co.mesh.edge_length = 0.15;
+  const SyntheticShape cap = make_capsule(co);
+  const std::string mesh_path = dir + "/capsule.off";
+  write_mesh(mesh_path, cap.mesh);
+  const LoadedMesh lm = load_mesh(mesh_path);
+  const int n = lm.mesh.num_vertices();
+  const std::string map_path = dir + "/map.json";
+  write_json_document(map_path, surface_map_to_json(identity_surface_map(n, n, lm.mesh),
+                                                    lm.mesh.num_faces(), json::object()));
+  std::string errors = "# value: test distance <marker>\n# second header line\n";
+  for (int i = 0; i < n; ++i) errors += i % 3 ? std::to_string(0.01 * i) + "\n" : "nan\n";
+  ReportFiles files;
+  files.out_dir = dir + "/report";
+  files.source_mesh = files.target_mesh = mesh_path;
+  files.map = map_path;
+  files.ground_truth_errors = write_text(dir, "errors.txt", errors);
+  files.timings_dir = dir + "/timings";
+  ReportOptions o;
+  o.panel_width = 120;
+  o.panel_height = 100;
+  o.supersample = 1;
+  o.views = "front";
+
+  // No timings folder at all: no error, a dash in the table.
+  run_report(o, files);
+  std::string html = read_file(files.out_dir + "/index.html");
+  EXPECT_NE(html.find("id=\"timings\""), std::string::npos) << "no timing table on the page";
+  EXPECT_NE(html.find("\u2014</td></tr>"), std::string::npos)
+      << "a missing timing file is not shown as a dash";
+  EXPECT_NE(html.find("value: test distance &lt;marker&gt;"), std::string::npos)
+      << "the heat map caption does not quote the errors file's header";
+  EXPECT_NE(html.find("second header line"), std::string::npos)
+      << "the heat map caption drops a header line";
+  EXPECT_NE(html.find(std::to_string(n - (n + 2) / 3) + " of " + std::to_string(n)),
+            std::string::npos)
+      << "the heat map caption does not count the vertices with a value";
+
+  // The map's stage (reproject) timed: its wall time in the table.
+  fs::create_directories(files.timings_dir);
+  write_text(files.timings_dir, "reproject.txt",
+             "# wall-clock seconds of xparam-reproject\n3.25\n");
+  run_report(o, files);
+  html = read_file(files.out_dir + "/index.html");
+  EXPECT_NE(html.find(">3.25 s</td></tr>"), std::string::npos)
+      << "the timing file's wall time is not in the stages table";
+  EXPECT_NE(html.find("1 of 1 stages timed"), std::string::npos) << "timed-stage count missing";
+
+  // A malformed timing file: a dash, not an error.
+  write_text(files.timings_dir, "reproject.txt", "garbage\n");
+  EXPECT_NO_THROW(run_report(o, files)) << "a malformed timing file must not fail the report";
+  html = read_file(files.out_dir + "/index.html");
+  EXPECT_EQ(html.find(">3.25 s</td></tr>"), std::string::npos) << "stale wall time shown";
+  EXPECT_NE(html.find("\u2014</td></tr>"), std::string::npos)
+      << "a malformed timing file is not shown as a dash";
+}
+
 // --- the executables -----------------------------------------------------------------------
 
 TEST(TransferCli, ExitCodesAndScalarTransfer) {

@@ -3,13 +3,15 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <memory>
 #include <random>
 
 #include "common/aabb_tree.h"
-#include "common/map_orientation.h"
 #include "common/errors.h"
 #include "common/log.h"
+#include "common/map_orientation.h"
 
 namespace xparam {
 namespace {
@@ -287,22 +289,32 @@ EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, cons
     }
     std::vector<double> dist(pairs.size());
     GeodesicStats stats;
-    if (opt.euclidean) {
-      for (size_t k = 0; k < pairs.size(); ++k)
-        dist[k] = (surface_point_position(target, pairs[k].first.face, pairs[k].first.bary) -
-                   surface_point_position(target, pairs[k].second.face, pairs[k].second.bary))
-                      .norm();
-    } else if (!pairs.empty()) {
-      GeodesicOptions go;
-      go.heat_time_factor = opt.heat_time;
-      go.steiner_points = opt.steiner_points;
-      go.near_radius = opt.near_radius;
-      go.threads = opt.threads;
-      Stopwatch fsw;
-      const GeodesicDistance geo(target, go);
-      log_verbose("geodesic set-up (factorisations): " + std::to_string(fsw.seconds()) + " s");
-      dist = geo.pair_distances(pairs, &stats);
-    }
+    // One solver for the sample and the per-vertex errors (its set-up factorises two systems).
+    std::unique_ptr<GeodesicDistance> geo;
+    auto distances = [&](const std::vector<std::pair<SurfacePoint, SurfacePoint>>& pp,
+                         GeodesicStats* st) {
+      std::vector<double> d(pp.size());
+      if (opt.euclidean) {
+        for (size_t k = 0; k < pp.size(); ++k)
+          d[k] = (surface_point_position(target, pp[k].first.face, pp[k].first.bary) -
+                  surface_point_position(target, pp[k].second.face, pp[k].second.bary))
+                     .norm();
+        return d;
+      }
+      if (pp.empty()) return d;
+      if (!geo) {
+        GeodesicOptions go;
+        go.heat_time_factor = opt.heat_time;
+        go.steiner_points = opt.steiner_points;
+        go.near_radius = opt.near_radius;
+        go.threads = opt.threads;
+        Stopwatch fsw;
+        geo = std::make_unique<GeodesicDistance>(target, go);
+        log_verbose("geodesic set-up (factorisations): " + std::to_string(fsw.seconds()) + " s");
+      }
+      return geo->pair_distances(pp, st);
+    };
+    dist = distances(pairs, &stats);
     res.errors.resize(dist.size());
     for (size_t k = 0; k < dist.size(); ++k) res.errors[k] = dist[k] / norm;
     json g = summary_statistics(res.errors);
@@ -333,8 +345,110 @@ EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, cons
              std::to_string(stats.steiner_pairs) + " Steiner, " + std::to_string(stats.heat_pairs) +
              " heat in " + std::to_string(stats.heat_solves) + " solves) in " +
              std::to_string(gsw.seconds()) + " s");
+
+    // Per-vertex errors. Geodesic: the sample's values where a vertex was sampled, one more
+    // batch of pairs for every other vertex with a ground-truth pair and an image. Euclidean:
+    // every such vertex the same way (cheap).
+    if (opt.vertex_errors) {
+      Stopwatch vsw;
+      const bool geodesic = opt.vertex_errors_geodesic && !opt.euclidean;
+      res.vertex_errors_geodesic = geodesic;
+      res.vertex_errors.assign(static_cast<size_t>(nv), kNaN);
+      std::vector<int> pair_of(static_cast<size_t>(nv), -1);  // the pair used for each vertex
+      std::vector<char> sampled(static_cast<size_t>(nv), 0);
+      for (size_t j = 0; j < res.evaluated.size(); ++j) {
+        const size_t v =
+            static_cast<size_t>(gt->source_vertex[static_cast<size_t>(res.evaluated[j])]);
+        if (pair_of[v] >= 0) continue;
+        pair_of[v] = res.evaluated[j];
+        sampled[v] = 1;
+        if (geodesic) res.vertex_errors[v] = res.errors[j];
+      }
+      for (int k = 0; k < gt->size(); ++k) {
+        const int v = gt->source_vertex[static_cast<size_t>(k)];
+        if (v >= 0 && v < nv && mapped[static_cast<size_t>(v)] &&
+            pair_of[static_cast<size_t>(v)] < 0)
+          pair_of[static_cast<size_t>(v)] = k;
+      }
+      std::vector<int> rest_vertex;
+      std::vector<std::pair<SurfacePoint, SurfacePoint>> rest;
+      for (int v = 0; v < nv; ++v) {
+        const int k = pair_of[static_cast<size_t>(v)];
+        if (k < 0 || (geodesic && sampled[static_cast<size_t>(v)])) continue;
+        rest_vertex.push_back(v);
+        rest.push_back({gt->target[static_cast<size_t>(k)],
+                        SurfacePoint{map.target_face[static_cast<size_t>(v)],
+                                     map.bary[static_cast<size_t>(v)]}});
+      }
+      std::vector<double> d(rest.size());
+      if (geodesic) {
+        d = distances(rest, &res.vertex_errors_stats);
+      } else {
+        for (size_t j = 0; j < rest.size(); ++j)
+          d[j] = (surface_point_position(target, rest[j].first.face, rest[j].first.bary) -
+                  surface_point_position(target, rest[j].second.face, rest[j].second.bary))
+                     .norm();
+      }
+      for (size_t j = 0; j < d.size(); ++j)
+        res.vertex_errors[static_cast<size_t>(rest_vertex[j])] = d[j] / norm;
+      res.vertex_errors_count = 0;
+      for (double e : res.vertex_errors) res.vertex_errors_count += std::isfinite(e) ? 1 : 0;
+      const GeodesicStats& vs = res.vertex_errors_stats;
+      log_info("per-vertex " + std::string(geodesic ? "geodesic" : "Euclidean") +
+               " errors: " + std::to_string(res.vertex_errors_count) + " of " + std::to_string(nv) +
+               " vertices (" +
+               (geodesic ? std::to_string(res.vertex_errors_count - static_cast<int>(rest.size())) +
+                               " from the sample, " + std::to_string(rest.size()) +
+                               " more: " + std::to_string(vs.steiner_pairs) + " Steiner, " +
+                               std::to_string(vs.heat_pairs) + " heat in " +
+                               std::to_string(vs.heat_solves) + " solves"
+                         : std::string("straight-line distances")) +
+               ") in " + std::to_string(vsw.seconds()) + " s");
+    }
   }
   return res;
+}
+
+std::string format_vertex_errors(const EvaluateResult& r) {
+  const json& m = r.metrics;
+  if (!m.contains("ground_truth"))
+    throw AlgorithmError("format_vertex_errors: the result has no ground-truth block");
+  const json& g = m["ground_truth"];
+  const bool metrics_geodesic = g.value("distance", std::string()) == "geodesic";
+  const bool geodesic = r.vertex_errors_geodesic;
+  const int nv = static_cast<int>(r.vertex_errors.size());
+  char norm[64];
+  std::snprintf(norm, sizeof norm, "%.6g", g.value("normalisation", 0.0));
+  std::string s = "# xparam-evaluate " + std::string(xparam_version()) +
+                  ": ground-truth error per source vertex, one line per vertex in source vertex "
+                  "order\n";
+  s += std::string("# value: ") +
+       (geodesic ? "geodesic distance on the target surface"
+                 : "Euclidean (straight-line) distance") +
+       " from the vertex's image to its ground-truth point (" + g.value("format", std::string()) +
+       "), divided by sqrt(target area) = " + norm + "\n";
+  s += "# " + std::to_string(r.vertex_errors_count) + " of " + std::to_string(nv) +
+       " vertices have a value (every vertex with a ground-truth pair and an image); nan: none\n";
+  if (geodesic)
+    s += "# the " + std::to_string(r.errors.size()) +
+         " vertices of the metrics' sample have exactly the metrics' values\n";
+  else if (metrics_geodesic)
+    s += "# a lower bound of the geodesic error (close to it except where the straight line "
+         "crosses a gap, e.g. between legs); the metrics use geodesic distances on " +
+         std::to_string(r.errors.size()) +
+         " sampled pairs (xparam-evaluate --errors-distance "
+         "geodesic: geodesic here too, slower)\n";
+  s.reserve(s.size() + 16 * static_cast<size_t>(nv));
+  char buf[64];
+  for (double e : r.vertex_errors) {
+    if (std::isfinite(e)) {
+      std::snprintf(buf, sizeof buf, "%.9g\n", e);
+      s += buf;
+    } else {
+      s += "nan\n";
+    }
+  }
+  return s;
 }
 
 }  // namespace xparam

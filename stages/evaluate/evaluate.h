@@ -33,6 +33,17 @@ struct EvaluateOptions {
   double near_radius = 12.0;
   /// Threads (0: all cores). Not part of the provenance: results do not depend on it.
   int threads = 0;
+  /// Also compute EvaluateResult::vertex_errors: the error of every source vertex that has a
+  /// ground-truth pair and an image, whatever `samples` is. Not part of the provenance: the
+  /// metrics do not depend on it (nor on vertex_errors_geodesic).
+  bool vertex_errors = false;
+  /// Per-vertex errors as geodesic distances (the metrics' solver, pair by pair) instead of
+  /// Euclidean ones. Measured on TOSCA horse0 -> horse5 (19248 vertices, identity ground truth,
+  /// 2 busy cores): geodesic 22 s on top of the 1.7 s of the 1000-pair metrics, Euclidean
+  /// 0.002 s. Euclidean / geodesic per vertex there: median 0.994, 5th percentile 0.80, below
+  /// 0.6 for 1.2 % of the vertices (the straight line crosses a gap, e.g. between legs), within
+  /// 6 % for every error above 0.08. Ignored (Euclidean) when `euclidean` is set.
+  bool vertex_errors_geodesic = false;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EvaluateOptions, samples, seed, euclidean, surface_tolerance,
                                    heat_time, steiner_points, near_radius)
@@ -59,7 +70,22 @@ struct EvaluateResult {
   std::vector<double> sigma1, sigma2;
   std::vector<int> evaluated;  ///< ground-truth pairs evaluated (indices, ascending)
   std::vector<double> errors;  ///< their errors / sqrt(target area)
+  /// With options.vertex_errors: per source vertex, its error / sqrt(target area), NaN where the
+  /// vertex has no ground-truth pair or no image. A vertex with several pairs uses its first
+  /// sampled pair, else its first pair. Geodesic (options.vertex_errors_geodesic and not
+  /// options.euclidean): at the vertices of `evaluated` exactly the values of `errors`, the
+  /// others from one more pair_distances call. Otherwise Euclidean distances for every vertex.
+  std::vector<double> vertex_errors;
+  bool vertex_errors_geodesic = false;  ///< the kind of distance in vertex_errors
+  int vertex_errors_count = 0;          ///< finite entries of vertex_errors
+  GeodesicStats vertex_errors_stats;    ///< solver use of the extra call (geodesic only)
 };
+
+/// Text of an errors file (what `xparam-report --ground-truth-errors` reads) from a result made
+/// with options.vertex_errors and a ground truth: '#' header lines saying what the values are
+/// (distance, normalisation, how many vertices have one), then one line per source vertex, in
+/// source vertex order: the error with 9 significant digits, or "nan". Deterministic.
+std::string format_vertex_errors(const EvaluateResult& result);
 
 /// Evaluates `map` (images of the vertices of `source` on `target`; both repaired meshes).
 /// `ground_truth` and `face_part` (part id per source face, -1 = none) are optional (null).

@@ -1,4 +1,5 @@
 // xparam-evaluate: quality metrics of a cross-parameterization map (schema xparam.metrics/1).
+#include "common/atomic_write.h"
 #include "common/cli.h"
 #include "common/errors.h"
 #include "common/json_io.h"
@@ -15,7 +16,7 @@ int main(int argc, char** argv) {
                "Measures a cross-parameterization map: coverage, flipped triangles, distortion "
                "(L2 stretch, area, conformal, symmetric Dirichlet), seam continuity (with --parts) "
                "and the geodesic error against a ground truth (with --ground-truth).");
-  std::string source_path, target_path, map_path, gt_spec, parts_path, out_path;
+  std::string source_path, target_path, map_path, gt_spec, parts_path, out_path, errors_path;
   EvaluateOptions opt;
   app.add_input("--source-mesh", source_path, "Source mesh (OFF/OBJ/PLY/STL)");
   app.add_input("--target-mesh", target_path, "Target mesh");
@@ -26,6 +27,12 @@ int main(int argc, char** argv) {
                 false);
   app.add_input("--parts", parts_path, "Segmentation (xparam.parts/1) for seam continuity", false);
   app.add_output("--out", out_path, "Metrics (xparam.metrics/1)");
+  app.add_output("--errors-out", errors_path,
+                 "Per-vertex ground-truth errors (needs --ground-truth): text, '#' header lines, "
+                 "then one value per source vertex in source vertex order ('nan': none), for "
+                 "xparam-report --ground-truth-errors. Every vertex with a ground-truth pair is "
+                 "evaluated, whatever --samples is; the metrics do not change",
+                 false);
   app.add_param("--samples", opt.samples, "Ground-truth pairs evaluated (seeded subset; 0 = all)");
   app.add_param("--seed", opt.seed, "Seed of the ground-truth subset");
   app.add_flag_param("--euclidean", opt.euclidean, "Euclidean instead of geodesic errors");
@@ -36,6 +43,14 @@ int main(int argc, char** argv) {
                 "Geodesics: Steiner points per edge of the short-range solver");
   app.add_param("--near-radius", opt.near_radius,
                 "Geodesics: pairs closer than this many mean edge lengths use the Steiner graph");
+  std::string errors_distance = "euclidean";
+  app.add_param(
+         "--errors-distance", errors_distance,
+         "--errors-out values: euclidean (every vertex, fast) or geodesic (every vertex "
+         "with the metrics' solver, the sampled ones equal to the metrics; horse 19k: "
+         "+22 s instead of +0.002 s). Not in the provenance: metrics.json does not depend on "
+         "it")
+      ->check(CLI::IsMember({"euclidean", "geodesic"}));
   app.add_param("--threads", opt.threads, "Threads (0 = all cores; results do not depend on it)");
 
   return app.run(argc, argv, [&]() {
@@ -46,6 +61,10 @@ int main(int argc, char** argv) {
     if (!(opt.heat_time > 0.0)) throw UsageError("--heat-time must be > 0");
     if (!(opt.surface_tolerance >= 0.0)) throw UsageError("--surface-tolerance must be >= 0");
     if (opt.threads < 0) throw UsageError("--threads must be >= 0");
+    if (!errors_path.empty() && gt_spec.empty())
+      throw UsageError("--errors-out needs --ground-truth");
+    opt.vertex_errors = !errors_path.empty();
+    opt.vertex_errors_geodesic = errors_distance == "geodesic";
 
     Stopwatch sw;
     const LoadedMesh source = load_mesh(source_path, MeshLoadOptions());
@@ -90,6 +109,8 @@ int main(int argc, char** argv) {
     doc["schema"] = schema_tag("metrics", kMetricsSchemaMajor);
     if (!parts_path.empty()) doc["seams"]["overlapping_faces"] = overlapping;
     doc["provenance"] = prov.to_json();
+    // The errors file first: metrics.json (the make target) is written last.
+    if (!errors_path.empty()) write_file_atomic(errors_path, format_vertex_errors(res));
     write_json_document(out_path, doc);
 
     std::string line = "coverage " + std::to_string(doc["coverage"].get<double>()) + ", flipped " +

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <locale>
 #include <sstream>
 
 #include "common/errors.h"
@@ -127,6 +128,40 @@ Eigen::VectorXd parse_vertex_values(const std::string& text, const std::string& 
     values.push_back(v);
   }
   return Eigen::Map<const Eigen::VectorXd>(values.data(), static_cast<Eigen::Index>(values.size()));
+}
+
+double parse_timing_seconds(const std::string& text) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    std::istringstream ls(line);
+    ls.imbue(std::locale::classic());
+    std::string token;
+    if (!(ls >> token)) continue;
+    std::istringstream ts(token);
+    ts.imbue(std::locale::classic());
+    double v = 0;
+    if (ts >> v && ts.peek() == std::char_traits<char>::eof() && std::isfinite(v) && v >= 0)
+      return v;
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+std::vector<std::string> leading_comments(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] != '#') break;
+    line.erase(0, 1);
+    if (!line.empty() && line[0] == ' ') line.erase(0, 1);
+    out.push_back(line);
+  }
+  return out;
 }
 
 std::string html_escape(const std::string& s) {

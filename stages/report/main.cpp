@@ -12,8 +12,10 @@ int main(int argc, char** argv) {
       "Writes OUT_DIR/index.html and PNGs beside it (self-contained, relative links): the "
       "checkerboard transfer (3D solid checker on the target, source painted with the checker "
       "colour of its image), flipped image triangles, skeletons with matched features numbered "
-      "alike, parts coloured alike, every part pair's disks, a ground-truth error heat map, the "
-      "metrics and each stage's provenance. --export-obj writes the source as a textured OBJ "
+      "alike, parts coloured alike, every part pair's disks, a ground-truth error heat map "
+      "(--ground-truth-errors, e.g. from xparam-evaluate --errors-out), the metrics and each "
+      "stage's provenance and wall time (--timings-dir). --export-obj writes the source as a "
+      "textured OBJ "
       "(+ .mtl, .png) with per-corner texture coordinates pulled back from the target's "
       "part-disk atlas.");
   ReportFiles files;
@@ -33,6 +35,11 @@ int main(int argc, char** argv) {
   stage.add_input("--metrics", files.metrics, "Metrics (xparam.metrics/1)", false);
   stage.add_input("--ground-truth-errors", files.ground_truth_errors,
                   "Text file, one error value per source vertex ('nan' for none): heat map", false);
+  stage.add_input("--timings-dir", files.timings_dir,
+                  "Folder of per-stage wall times, <stage>.txt ('#' comments, then seconds), as "
+                  "Makefile.pipeline writes into OUT/.timings; shown in the stages table (a "
+                  "missing folder or file shows a dash)",
+                  false);
   stage.add_output("--export-obj", files.export_obj,
                    "Write the source as a textured OBJ here (+ .mtl and .png of the same stem); "
                    "needs --embedding and --partmap",

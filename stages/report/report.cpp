@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iomanip>
 #include <locale>
@@ -86,9 +87,11 @@ std::string basename(const std::string& p) { return fs::path(p).filename().strin
 // Inputs.
 
 struct StageDoc {
-  std::string label;  // "source skeleton"
+  std::string label;       // "source skeleton"
+  std::string timing_key;  // "skeletonize-source": OUT/.timings/<key>.txt
   std::string path;
   json doc;
+  double seconds = std::numeric_limits<double>::quiet_NaN();  // wall time, if recorded
 };
 
 struct Inputs {
@@ -103,6 +106,7 @@ struct Inputs {
   json metrics;  // null if none
   Eigen::VectorXd errors;
   bool has_errors = false;
+  std::vector<std::string> errors_notes;  // the errors file's leading '#' lines
   std::vector<StageDoc> stages;
 };
 
@@ -131,35 +135,37 @@ Inputs load_inputs(const ReportFiles& f) {
                        const std::string& input) {
     if (!input.empty()) require_made_from(doc, path, role, input, sha256_file(input));
   };
-  auto stage_doc = [&](const std::string& label, const std::string& path, const std::string& kind,
-                       int major) -> const json& {
-    in.stages.push_back({label, path, read_json_document(path, kind, major)});
+  auto stage_doc = [&](const std::string& label, const std::string& key, const std::string& path,
+                       const std::string& kind, int major) -> const json& {
+    in.stages.push_back({label, key, path, read_json_document(path, kind, major)});
     return in.stages.back().doc;
   };
 
   if (!f.source_skel.empty()) {
-    const json sd = stage_doc("source skeleton", f.source_skel, "skeleton", kSkeletonSchemaMajor);
+    const json sd = stage_doc("source skeleton", "skeletonize-source", f.source_skel, "skeleton",
+                              kSkeletonSchemaMajor);
     require_made_from(sd, f.source_skel, "mesh", f.source_mesh, in.source.sha256);
     in.sskel = parse_fields(f.source_skel, [&] { return skeleton_from_json(sd, f.source_skel); });
     if (in.sskel->mesh_vertices != S.num_vertices())
       throw InvalidInputError(
           f.source_skel, "was made for a mesh with " + std::to_string(in.sskel->mesh_vertices) +
                              " vertices, the source mesh has " + std::to_string(S.num_vertices()));
-    const json td = stage_doc("target skeleton", f.target_skel, "skeleton", kSkeletonSchemaMajor);
+    const json td = stage_doc("target skeleton", "skeletonize-target", f.target_skel, "skeleton",
+                              kSkeletonSchemaMajor);
     require_made_from(td, f.target_skel, "mesh", f.target_mesh, in.target.sha256);
     in.tskel = parse_fields(f.target_skel, [&] { return skeleton_from_json(td, f.target_skel); });
     if (in.tskel->mesh_vertices != T.num_vertices())
       throw InvalidInputError(
           f.target_skel, "was made for a mesh with " + std::to_string(in.tskel->mesh_vertices) +
                              " vertices, the target mesh has " + std::to_string(T.num_vertices()));
-    const json md = stage_doc("skeleton match", f.match, "match", kMatchSchemaMajor);
+    const json md = stage_doc("skeleton match", "skelmatch", f.match, "match", kMatchSchemaMajor);
     made_from(md, f.match, "source_skeleton", f.source_skel);
     made_from(md, f.match, "target_skeleton", f.target_skel);
     in.match = parse_fields(
         f.match, [&] { return skeleton_match_from_json(md, f.match, *in.sskel, *in.tskel); });
   }
   if (!f.parts.empty()) {
-    const json pd = stage_doc("segmentation", f.parts, "parts", kPartsSchemaMajor);
+    const json pd = stage_doc("segmentation", "segment", f.parts, "parts", kPartsSchemaMajor);
     check_meshes(pd, f.parts);
     made_from(pd, f.parts, "match", f.match);
     in.seg = parse_fields(f.parts, [&] { return segmentation_from_json(pd, f.parts); });
@@ -167,13 +173,15 @@ Inputs load_inputs(const ReportFiles& f) {
     require_mesh_counts(f.parts, "target", in.seg->target_vertices, in.seg->target_faces, T);
   }
   if (!f.embedding.empty()) {
-    const json ed = stage_doc("disk embedding", f.embedding, "embedding", kEmbeddingSchemaMajor);
+    const json ed =
+        stage_doc("disk embedding", "embed", f.embedding, "embedding", kEmbeddingSchemaMajor);
     check_meshes(ed, f.embedding);
     made_from(ed, f.embedding, "parts", f.parts);
     in.emb = parse_fields(f.embedding, [&] { return embedding_from_json(ed, f.embedding); });
     require_mesh_counts(f.embedding, "source", in.emb->source_vertices, in.emb->source_faces, S);
     require_mesh_counts(f.embedding, "target", in.emb->target_vertices, in.emb->target_faces, T);
-    const json rd = stage_doc("relaxed part maps", f.partmap, "partmap", kPartMapSchemaMajor);
+    const json rd =
+        stage_doc("relaxed part maps", "relax", f.partmap, "partmap", kPartMapSchemaMajor);
     check_meshes(rd, f.partmap);
     made_from(rd, f.partmap, "embedding", f.embedding);
     made_from(rd, f.partmap, "parts", f.parts);
@@ -187,13 +195,13 @@ Inputs load_inputs(const ReportFiles& f) {
               f.partmap, "part " + std::to_string(pm.id) + ": target vertex id out of range");
   }
   if (!f.smoothed.empty()) {
-    const json sd = stage_doc("smoothed map", f.smoothed, "smoothed", 1);
+    const json sd = stage_doc("smoothed map", "smooth", f.smoothed, "smoothed", 1);
     check_meshes(sd, f.smoothed);
     made_from(sd, f.smoothed, "partmap", f.partmap);
     made_from(sd, f.smoothed, "parts", f.parts);
   }
   {
-    const json& md = stage_doc("map", f.map, "map", kMapSchemaMajor);
+    const json& md = stage_doc("map", "reproject", f.map, "map", kMapSchemaMajor);
     check_meshes(md, f.map);
     made_from(md, f.map, "smoothed", f.smoothed);
     in.map_doc = md;
@@ -201,13 +209,14 @@ Inputs load_inputs(const ReportFiles& f) {
         f.map, [&] { return surface_map_from_json(in.map_doc, f.map, S.num_vertices(), T); });
   }
   if (!f.metrics.empty()) {
-    in.metrics = stage_doc("metrics", f.metrics, "metrics", 1);
+    in.metrics = stage_doc("metrics", "evaluate", f.metrics, "metrics", 1);
     check_meshes(in.metrics, f.metrics);
     made_from(in.metrics, f.metrics, "map", f.map);
   }
   if (!f.ground_truth_errors.empty()) {
-    Eigen::VectorXd e =
-        parse_vertex_values(read_file(f.ground_truth_errors), f.ground_truth_errors);
+    const std::string text = read_file(f.ground_truth_errors);
+    in.errors_notes = leading_comments(text);
+    Eigen::VectorXd e = parse_vertex_values(text, f.ground_truth_errors);
     const int nv = S.num_vertices(), nfile = in.source.report.file_vertices;
     if (e.size() != nv && e.size() != nfile)
       throw InvalidInputError(f.ground_truth_errors, "has " + std::to_string(e.size()) +
@@ -217,6 +226,21 @@ Inputs load_inputs(const ReportFiles& f) {
     in.errors.head(e.size()) = e;
     in.has_errors = true;
   }
+  // Wall times recorded beside the run (not in the documents, which are byte-identical across
+  // runs). A missing file is no error ("—" in the table); an unreadable one is warned about.
+  if (!f.timings_dir.empty())
+    for (StageDoc& d : in.stages) {
+      const fs::path p = fs::path(f.timings_dir) / (d.timing_key + ".txt");
+      std::error_code e;
+      if (!fs::is_regular_file(p, e)) continue;
+      try {
+        d.seconds = parse_timing_seconds(read_file(p.string()));
+      } catch (const std::exception& x) {
+        d.seconds = std::numeric_limits<double>::quiet_NaN();
+      }
+      if (std::isnan(d.seconds))
+        log_warning(p.string() + ": no wall time (a number of seconds) in it; shown as \u2014");
+    }
   return in;
 }
 
@@ -591,7 +615,13 @@ std::string metrics_html(const json& m) {
   return s;
 }
 
-std::string timing_of(const json& prov) {
+std::string timing_of(const StageDoc& d) {
+  if (!std::isnan(d.seconds)) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.2f s", d.seconds);
+    return buf;
+  }
+  const json prov = d.doc.contains("provenance") ? d.doc["provenance"] : json::object();
   for (const char* k : {"timing", "timings", "seconds", "elapsed_seconds", "wall_seconds"})
     if (prov.contains(k)) {
       std::vector<std::pair<std::string, std::string>> rows;
@@ -600,15 +630,16 @@ std::string timing_of(const json& prov) {
       for (const auto& [a, b] : rows) s += (s.empty() ? "" : "<br>") + html_escape(a + " = " + b);
       return s;
     }
-  return "<span class=\"note\">not recorded</span>";
+  return "\u2014";
 }
 
 std::string stages_html(const std::vector<StageDoc>& stages) {
   std::string s =
-      "<table class=\"stages\"><colgroup><col style=\"width:13%\"><col style=\"width:11%\">"
+      "<table class=\"stages\" id=\"timings\"><colgroup><col style=\"width:13%\"><col "
+      "style=\"width:11%\">"
       "<col style=\"width:34%\"><col style=\"width:20%\"><col style=\"width:15%\">"
       "<col style=\"width:7%\"></colgroup>\n<tr><th>file</th><th>tool / version</th>"
-      "<th>parameters</th><th>inputs</th><th>other provenance</th><th>timing</th></tr>\n";
+      "<th>parameters</th><th>inputs</th><th>other provenance</th><th>wall time</th></tr>\n";
   for (const StageDoc& d : stages) {
     const json prov = d.doc.contains("provenance") ? d.doc["provenance"] : json::object();
     s += "<tr><td><b>" + html_escape(d.label) + "</b><br>" + html_escape(basename(d.path)) +
@@ -649,7 +680,7 @@ std::string stages_html(const std::vector<StageDoc>& stages) {
       flatten(it.value(), k, rows);
     }
     for (const auto& [k, v] : rows) s += html_escape(k + " = " + v) + "<br>";
-    s += "</td><td>" + timing_of(prov) + "</td></tr>\n";
+    s += "</td><td class=\"n\">" + timing_of(d) + "</td></tr>\n";
   }
   return s + "</table>\n";
 }
@@ -984,13 +1015,27 @@ ReportResult run_report(const ReportOptions& o, const ReportFiles& f) {
       panels.push_back(titled(render_view(sc, v, pw, ph, ro), "SOURCE - " + v.name));
     }
     const Image row = compose_grid(panels, 0, 6);
-    const Image img = compose_grid({row, colour_bar(0.0, hi, ColorMap::kTurbo, "ERROR")}, 1, 4);
+    // The colour bar right under the panels, centred (compose_grid would give it a cell as
+    // tall as the panels).
+    const Image bar = colour_bar(0.0, hi, ColorMap::kTurbo, "ERROR");
+    Image img(std::max(row.width, bar.width), row.height + bar.height + 4);
+    blit(img, row, (img.width - row.width) / 2, 0);
+    blit(img, bar, (img.width - bar.width) / 2, row.height + 4);
     section("errors", "Ground-truth error");
+    body += "<p>Per source vertex error, from " + html_escape(basename(f.ground_truth_errors));
+    if (!in.errors_notes.empty()) {
+      body += ":</p>\n<ul class=\"note\">\n";
+      for (const std::string& line : in.errors_notes)
+        body += "<li>" + html_escape(line) + "</li>\n";
+      body += "</ul>\n<p>";
+    } else {
+      body += " (no description in the file). ";
+    }
     body +=
-        "<p>Per source vertex error from " + html_escape(basename(f.ground_truth_errors)) + " (" +
         std::to_string(finite.size()) + " of " + std::to_string(in.errors.size()) +
-        " vertices have a value; grey: none). Colour scale 0 to the 98th percentile " + num(hi) +
-        "; mean " +
+        " source vertices have a value (grey: none). Colour scale (turbo) from 0 to the "
+        "98th percentile " +
+        num(hi) + " (higher values are clamped to dark red); mean " +
         num(finite.empty() ? 0.0
                            : std::accumulate(finite.begin(), finite.end(), 0.0) / finite.size()) +
         ", max " + num(finite.empty() ? 0.0 : finite.back()) + ".</p>\n" +
@@ -1091,13 +1136,32 @@ ReportResult run_report(const ReportOptions& o, const ReportFiles& f) {
   }
 
   // --- stages -----------------------------------------------------------------------------
-  section("stages", "Stages: tools, parameters, inputs");
-  body +=
-      "<p class=\"note\">From the provenance block of every intermediate given to the "
-      "report. The stages do not record timings in their outputs (outputs are byte-identical "
-      "across runs); the timing column shows a <code>timing</code> entry where a stage "
-      "writes one.</p>\n" +
-      stages_html(in.stages);
+  section("stages", "Stages: tools, parameters, inputs, wall times");
+  {
+    double total = 0.0;
+    int timed = 0;
+    for (const StageDoc& d : in.stages)
+      if (!std::isnan(d.seconds)) {
+        total += d.seconds;
+        ++timed;
+      }
+    body +=
+        "<p class=\"note\">From the provenance block of every intermediate given to the report. "
+        "The documents hold no timings (they are byte-identical across runs); the wall time of "
+        "the stage that wrote each file comes from ";
+    if (f.timings_dir.empty())
+      body +=
+          "a timings folder, none given here (<code>--timings-dir</code>; "
+          "<code>make -f Makefile.pipeline report</code> passes "
+          "<code>OUT/.timings</code>), so every entry is &mdash;.";
+    else
+      body += "<code>" + html_escape(f.timings_dir) +
+              "/&lt;stage&gt;.txt</code> (written by Makefile.pipeline when the stage last ran; "
+              "&mdash;: not recorded, e.g. the stage was run by hand). " +
+              std::to_string(timed) + " of " + std::to_string(in.stages.size()) +
+              " stages timed, " + num(total, 5) + " s in total.";
+    body += "</p>\n" + stages_html(in.stages);
+  }
   body += "<p class=\"note\">Report parameters: " + html_escape(json(o).dump()) + "; xparam " +
           html_escape(xparam_version()) + ".</p>\n";
 

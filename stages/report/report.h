@@ -57,8 +57,14 @@ struct ReportFiles {
   std::string embedding, partmap;
   std::string smoothed;  ///< only its provenance is shown
   std::string metrics;
-  /// Text, one value per source vertex ("nan" for none): e.g. geodesic error to the truth.
+  /// Text, one value per source vertex ("nan" for none): e.g. geodesic error to the truth
+  /// (xparam-evaluate --errors-out). Its leading '#' lines describe the values; the heat map's
+  /// caption quotes them.
   std::string ground_truth_errors;
+  /// Folder of per-stage wall times (Makefile.pipeline writes OUT/.timings/<stage>.txt: '#'
+  /// comment lines, then the seconds). Stage keys: skeletonize-source, skeletonize-target,
+  /// skelmatch, segment, embed, relax, smooth, reproject, evaluate. Missing files show "—".
+  std::string timings_dir;
   /// Optional textured OBJ of the source (+ .mtl and .png of the same stem beside it), and of
   /// the target with its own atlas coordinates. Need embedding + partmap.
   std::string export_obj, export_target_obj;
@@ -104,6 +110,13 @@ Image panel_grid(const std::vector<View>& views, const std::vector<std::string>&
 
 /// A title bar with `title` above `image`.
 Image titled(const Image& image, const std::string& title);
+
+/// The wall time in a timing file's text (the first number after '#' comment lines), or NaN
+/// if there is none.
+double parse_timing_seconds(const std::string& text);
+
+/// The text of a file's leading '#' lines, without the '#' and one space, one entry per line.
+std::vector<std::string> leading_comments(const std::string& text);
 
 /// Per-line numbers of a text file (one per source vertex; "nan", "-" or empty for none).
 /// Throws InvalidInputError(path, ...) for unparsable lines.
