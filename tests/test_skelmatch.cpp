@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <random>
@@ -353,6 +354,64 @@ TEST(Skelmatch, SpuriousShortBranchIsLeftUnmatched) {
             m.unmatched_target.end());
 }
 
+// A cartoon (long heavy head, arms as long as the head, short legs) against a man (short heavy
+// head, long arms hanging down with three fingers per hand, long legs): intrinsically the
+// cartoon's head looks like an arm. The man's head must not count as a spur of his arm (it is
+// short but heavy), and the finger clusters must act as hands.
+TEST(Skelmatch, CartoonHeadMatchesHeadNotAFinger) {
+  // y up, z forward; the figures' left is +x.
+  Builder c;
+  const int cp = c.add({0, 0, 0}, 0.25);
+  const int cn = c.chain(cp, {0, 0.8, 0}, 8, 0.25);
+  const int chead = c.chain(cn, {0, 1.6, 0}, 8, 0.3);
+  const int chand_l = c.chain(cn, {0.7, 0.8, 0.3}, 7, 0.08);
+  const int chand_r = c.chain(cn, {-0.7, 0.8, 0.3}, 7, 0.08);
+  const int cfoot_l = c.chain(cp, {0.2, -0.6, 0.05}, 6, 0.12);
+  const int cfoot_r = c.chain(cp, {-0.2, -0.6, 0.05}, 6, 0.12);
+  const Skeleton cartoon = c.finish();
+
+  Builder m;
+  const int mp = m.add({0, 0, 0}, 0.2);
+  const int mn = m.chain(mp, {0, 1, 0}, 10, 0.2);
+  const int mhead = m.chain(mn, {0, 1.3, 0.05}, 5, 0.3);
+  std::vector<int> fingers_l, fingers_r;
+  for (double side : {1.0, -1.0}) {
+    const int shoulder = m.chain(mn, {0.3 * side, 0.95, 0}, 3, 0.06);
+    const int hand = m.chain(shoulder, {0.35 * side, 0.1, 0.05}, 9, 0.06);
+    const Eigen::Vector3d h = m.s.nodes[static_cast<size_t>(hand)].position;
+    for (const Eigen::Vector3d& d :
+         {Eigen::Vector3d(0.02 * side, -0.06, 0), Eigen::Vector3d(0, -0.07, 0.02),
+          Eigen::Vector3d(-0.02 * side, -0.06, 0)})
+      (side > 0 ? fingers_l : fingers_r).push_back(m.chain(hand, h + d, 2, 0.015));
+  }
+  const int mfoot_l = m.chain(mp, {0.15, -1.3, 0.05}, 13, 0.1);
+  const int mfoot_r = m.chain(mp, {-0.15, -1.3, 0.05}, 13, 0.1);
+  const Skeleton man = m.finish();
+
+  // Rotated, scaled and renumbered: the man lies down.
+  std::vector<int> perm = random_perm(man.nodes.size(), 29);
+  auto id = [&](int v) { return perm[static_cast<size_t>(v)]; };
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Skeleton T = transform(man, R, 0.7, Eigen::Vector3d(1, 2, 3), perm);
+  const SkeletonMatch r = run_skelmatch(SkelmatchOptions(), cartoon, T, nullptr);
+  SCOPED_TRACE("pairs: " + pairs_str(r));
+  expect_pair(r, chead, id(mhead), "the cartoon's head");
+  auto expect_into = [&](int source, const std::vector<int>& targets, const std::string& name) {
+    const FeaturePair* p = find_pair(r, source);
+    ASSERT_NE(p, nullptr) << name << " (source node " << source << ") is unmatched";
+    std::vector<int> ids;
+    for (int t : targets) ids.push_back(id(t));
+    EXPECT_NE(std::find(ids.begin(), ids.end(), p->target), ids.end())
+        << name << " (source node " << source << ") matched target node " << p->target
+        << ", not a finger of the man's corresponding hand";
+  };
+  expect_into(chand_l, fingers_l, "the cartoon's left hand");
+  expect_into(chand_r, fingers_r, "the cartoon's right hand");
+  expect_pair(r, cfoot_l, id(mfoot_l), "the cartoon's left foot");
+  expect_pair(r, cfoot_r, id(mfoot_r), "the cartoon's right foot");
+}
+
 // ---- manual pairs ---------------------------------------------------------------------------
 
 TEST(Skelmatch, ManualPairsArePinnedAndCompleted) {
@@ -677,6 +736,233 @@ void check_against_ground_truth(const std::string& a, const std::string& b) {
 
 TEST(SkelmatchGroundTruth, ToscaWolf0Wolf1) { check_against_ground_truth("wolf0", "wolf1"); }
 TEST(SkelmatchGroundTruth, ToscaHorse0Horse5) { check_against_ground_truth("horse0", "horse5"); }
+
+// ---- cross-species examples (examples/data) --------------------------------------------------
+
+namespace {
+
+// The skeleton of examples/data/<name>.off by xparam-skeletonize (default parameters), computed
+// once per test run. Null (with the reason in *why) when the mesh or the binary is missing.
+const Skeleton* example_skeleton(const std::string& name, std::string* why) {
+  static std::map<std::string, Skeleton> cache;
+  auto it = cache.find(name);
+  if (it != cache.end()) return &it->second;
+  const std::string mesh = xparam::testing::example_mesh(name + ".off");
+  if (mesh.empty()) {
+    *why = "examples/data/" + name + ".off is missing (scripts/fetch-examples.sh)";
+    return nullptr;
+  }
+  const std::string bin = stage_binary("skeletonize");
+  if (!std::filesystem::exists(bin)) {
+    *why = "no " + bin;
+    return nullptr;
+  }
+  static const std::string dir = temp_dir("skelmatch_examples");
+  const std::string out = dir + "/" + name + ".skel.json";
+  std::string log;
+  if (run_command(bin + " -q --mesh " + mesh + " --out " + out, &log) != 0) {
+    *why = "xparam-skeletonize failed on " + mesh + ": " + log;
+    return nullptr;
+  }
+  Skeleton s = skeleton_from_json(read_json_document(out, "skeleton", kSkeletonSchemaMajor), out);
+  return &cache.emplace(name, std::move(s)).first->second;
+}
+
+// Terminals of a skeleton classified by the way its mesh is modelled (`up`, `front`: unit axes
+// of the figure; its left is up x front): feet are the terminals in the lowest quarter of the
+// terminals' height range, split into front / back by the middle of the feet's forward range
+// and into left / right by the middle of the side range of each of these two sets. Of the
+// others, the head is the highest (biped) or foremost (quadruped) one, the tail the hindmost.
+struct Body {
+  Eigen::Vector3d up, front;
+  const Skeleton* s = nullptr;
+  std::map<int, std::string> part;  // terminal -> "head", "tail", "front-left foot", ...
+  int head = -1, tail = -1;
+};
+
+Body classify(const Skeleton& s, const Eigen::Vector3d& up, const Eigen::Vector3d& front,
+              bool biped) {
+  Body b;
+  b.up = up;
+  b.front = front;
+  b.s = &s;
+  const Eigen::Vector3d left = up.cross(front);
+  auto pos = [&](int v) { return s.nodes[static_cast<size_t>(v)].position; };
+  auto mid = [&](const std::vector<int>& vs, const Eigen::Vector3d& axis) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (int v : vs) {
+      lo = std::min(lo, pos(v).dot(axis));
+      hi = std::max(hi, pos(v).dot(axis));
+    }
+    return 0.5 * (lo + hi);
+  };
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (int t : s.terminals) {
+    lo = std::min(lo, pos(t).dot(up));
+    hi = std::max(hi, pos(t).dot(up));
+  }
+  std::vector<int> feet, others;
+  for (int t : s.terminals) (pos(t).dot(up) < lo + 0.25 * (hi - lo) ? feet : others).push_back(t);
+  std::vector<int> front_feet, back_feet;
+  const double fmid = mid(feet, front);
+  for (int t : feet) ((biped || pos(t).dot(front) > fmid) ? front_feet : back_feet).push_back(t);
+  for (const auto* set : {&front_feet, &back_feet}) {
+    const double smid = mid(*set, left);
+    for (int t : *set)
+      b.part[t] = std::string(biped                ? ""
+                              : set == &front_feet ? "front-"
+                                                   : "back-") +
+                  (pos(t).dot(left) > smid ? "left foot" : "right foot");
+  }
+  const Eigen::Vector3d key = biped ? up : front;
+  for (int t : others) {
+    if (b.head < 0 || pos(t).dot(key) > pos(b.head).dot(key)) b.head = t;
+    if (b.tail < 0 || pos(t).dot(front) < pos(b.tail).dot(front)) b.tail = t;
+  }
+  if (biped) {  // the hands: the terminals that are neither the head nor feet
+    std::vector<int> hands;
+    for (int t : others)
+      if (t != b.head) hands.push_back(t);
+    const double smid = mid(hands, left);
+    for (int t : hands) b.part[t] = pos(t).dot(left) > smid ? "left hand" : "right hand";
+    b.tail = -1;
+  }
+  if (b.head >= 0) b.part[b.head] = "head";
+  if (b.tail >= 0) b.part[b.tail] = "tail";
+  return b;
+}
+
+std::string part_of(const Body& b, int v) {
+  auto it = b.part.find(v);
+  return it == b.part.end() ? "other" : it->second;
+}
+
+// "source 4 (left hand) -> target 125 (left hand), ..." for failure messages.
+std::string described_pairs(const SkeletonMatch& m, const Body& S, const Body& T) {
+  std::string out;
+  for (const auto& p : m.pairs)
+    if (p.kind == "terminal")
+      out += std::to_string(p.source) + " (" + part_of(S, p.source) + ") -> " +
+             std::to_string(p.target) + " (" + part_of(T, p.target) + "); ";
+  return out;
+}
+
+// Every source terminal of a kind in `kinds` that is matched goes to a target terminal of the
+// same kind, and every kind present on both sides is matched at least once (fingers and toes of
+// one hand or foot count as one).
+void expect_parts_match(const SkeletonMatch& m, const Body& S, const Body& T,
+                        const std::vector<std::string>& kinds, const std::string& what) {
+  const std::string all = described_pairs(m, S, T);
+  for (const std::string& kind : kinds) {
+    bool in_source = false, in_target = false, matched = false;
+    for (const auto& [v, k] : S.part) in_source |= k == kind;
+    for (const auto& [v, k] : T.part) in_target |= k == kind;
+    for (const auto& p : m.pairs) {
+      if (p.kind != "terminal" || part_of(S, p.source) != kind) continue;
+      EXPECT_EQ(part_of(T, p.target), kind)
+          << what << ": the " << kind << " (source terminal " << p.source
+          << ") was matched to target terminal " << p.target << ", a " << part_of(T, p.target)
+          << ". Pairs: " << all;
+      matched |= part_of(T, p.target) == kind;
+    }
+    if (in_source && in_target) {
+      EXPECT_TRUE(matched) << what << ": no " << kind << " of the source was matched to the "
+                           << kind << " of the target. Pairs: " << all;
+    }
+  }
+}
+
+}  // namespace
+
+// Homer (an upright cartoon: huge head, short legs) against a man lying down (long legs, short
+// head, fingers). The man's head once counted as a spur of an arm and his finger clusters made
+// homer's head the best match of a finger.
+TEST(SkelmatchExamples, HomerManHeadHandsFeet) {
+  std::string why;
+  const Skeleton* homer = example_skeleton("homer", &why);
+  if (!homer) GTEST_SKIP() << why;
+  const Skeleton* man = example_skeleton("man", &why);
+  if (!man) GTEST_SKIP() << why;
+  // homer.off stands along +y facing +z; man.off lies along +z (head at +z) facing -y.
+  const Body S = classify(*homer, {0, 1, 0}, {0, 0, 1}, true);
+  const Body T = classify(*man, {0, 0, 1}, {0, -1, 0}, true);
+  Stopwatch w;
+  const SkeletonMatch m = run_skelmatch(SkelmatchOptions(), *homer, *man, nullptr);
+  const double ms = w.seconds() * 1000;
+  std::cout << "[ homer -> man ] " << ms << " ms: " << described_pairs(m, S, T) << std::endl;
+  const FeaturePair* head = find_pair(m, S.head);
+  ASSERT_NE(head, nullptr) << "homer's head (terminal " << S.head
+                           << ") is unmatched; the man's head is terminal " << T.head
+                           << ". Pairs: " << described_pairs(m, S, T);
+  EXPECT_EQ(head->target, T.head) << "homer's head (terminal " << S.head
+                                  << ") was matched to man terminal " << head->target << " (a "
+                                  << part_of(T, head->target) << "), not to the man's head ("
+                                  << T.head << ")";
+  expect_parts_match(m, S, T, {"left hand", "right hand", "left foot", "right foot"},
+                     "homer -> man");
+  EXPECT_LT(ms, 100) << "homer -> man took " << ms << " ms";
+}
+
+// Camel (hump, long neck and legs, two toes per foot, short tail) against a cow (long tail,
+// horns and ears). The camel's tail and a hind leg used to swap with the cow's: intrinsically
+// a camel's hind leg looks like the cow's tail; only the pairing of the legs tells them apart.
+TEST(SkelmatchExamples, CamelCowHeadTailAndLegs) {
+  std::string why;
+  const Skeleton* camel = example_skeleton("camel", &why);
+  if (!camel) GTEST_SKIP() << why;
+  const Skeleton* cow = example_skeleton("cow", &why);
+  if (!cow) GTEST_SKIP() << why;
+  // camel.off: up +y, facing +z; cow.off: up +y, facing +x.
+  const Body S = classify(*camel, {0, 1, 0}, {0, 0, 1}, false);
+  const Body T = classify(*cow, {0, 1, 0}, {1, 0, 0}, false);
+  Stopwatch w;
+  const SkeletonMatch m = run_skelmatch(SkelmatchOptions(), *camel, *cow, nullptr);
+  const double ms = w.seconds() * 1000;
+  std::cout << "[ camel -> cow ] " << ms << " ms: " << described_pairs(m, S, T) << std::endl;
+  for (const std::string kind : {"head", "tail"}) {
+    const int s = kind == "head" ? S.head : S.tail, t = kind == "head" ? T.head : T.tail;
+    const FeaturePair* p = find_pair(m, s);
+    ASSERT_NE(p, nullptr) << "the camel's " << kind << " (terminal " << s
+                          << ") is unmatched; the cow's is " << t
+                          << ". Pairs: " << described_pairs(m, S, T);
+    EXPECT_EQ(p->target, t) << "the camel's " << kind << " (terminal " << s
+                            << ") was matched to cow terminal " << p->target << " (a "
+                            << part_of(T, p->target) << "), not to the cow's " << kind << " (" << t
+                            << ")";
+  }
+  expect_parts_match(m, S, T,
+                     {"front-left foot", "front-right foot", "back-left foot", "back-right foot"},
+                     "camel -> cow");
+  EXPECT_LT(ms, 1000) << "camel -> cow took " << ms << " ms";
+}
+
+// Cow against a charging bull with long horns and no snout terminal: the cow's snout looks
+// like a bull horn on its own, but the bull's horns are a symmetric pair and so are the cow's.
+TEST(SkelmatchExamples, CowBullSnoutIsNoHorn) {
+  std::string why;
+  const Skeleton* cow = example_skeleton("cow", &why);
+  if (!cow) GTEST_SKIP() << why;
+  const Skeleton* bull = example_skeleton("bull", &why);
+  if (!bull) GTEST_SKIP() << why;
+  // cow.off: up +y, facing +x; bull.off: up +y, facing -x (its foremost terminal is a horn).
+  const Body S = classify(*cow, {0, 1, 0}, {1, 0, 0}, false);
+  const Body T = classify(*bull, {0, 1, 0}, {-1, 0, 0}, false);
+  const SkeletonMatch m = run_skelmatch(SkelmatchOptions(), *cow, *bull, nullptr);
+  std::cout << "[ cow -> bull ] " << described_pairs(m, S, T) << std::endl;
+  const FeaturePair* snout = find_pair(m, S.head);
+  EXPECT_EQ(snout, nullptr) << "the cow's snout (terminal " << S.head
+                            << ") was matched to bull terminal " << (snout ? snout->target : -1)
+                            << "; the bull has no snout terminal, only horns. Pairs: "
+                            << described_pairs(m, S, T);
+  const FeaturePair* tail = find_pair(m, S.tail);
+  ASSERT_NE(tail, nullptr) << "the cow's tail (terminal " << S.tail << ") is unmatched";
+  EXPECT_EQ(tail->target, T.tail) << "the cow's tail (terminal " << S.tail
+                                  << ") was matched to bull terminal " << tail->target
+                                  << ", not to the bull's tail (" << T.tail << ")";
+  expect_parts_match(m, S, T,
+                     {"front-left foot", "front-right foot", "back-left foot", "back-right foot"},
+                     "cow -> bull");
+}
 
 // ---- degenerate skeletons -------------------------------------------------------------------
 

@@ -27,6 +27,7 @@ struct TerminalInfo {
   double own_logr = 0;  ///< log(mean own branch radius / median radius)
   bool has_own_radius = false;
   int limb_root = -1;
+  int limb_first = -1;  ///< the limb's node next to limb_root (-1 when the limb is empty)
   double unmatched_cost = 0;
 };
 
@@ -94,8 +95,8 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
     }
   }
   // The limb: walk towards the body centre through junctions whose side subtrees are all
-  // small spurs (toes, fingers, ears: shorter than spur_extent * D or spur_ratio * the
-  // distance walked); it ends at the first junction with a substantial side subtree.
+  // spurs (toes, fingers, ears: short and light, see SkelmatchOptions::spur_extent); it ends
+  // at the first junction with a substantial side subtree.
   const std::vector<int> P = tree.path(node, tree.centre());
   int root = P.back();
   double walked = 0;
@@ -104,16 +105,27 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
     const int v = P[k];
     if (k + 1 == P.size()) break;
     if (tree.neighbours(v).size() <= 2) continue;
-    const double limit = std::max(o.spur_extent * D, o.spur_ratio * walked);
     bool small = true;
-    for (int w : tree.neighbours(v))
-      if (w != P[k - 1] && w != P[k + 1] && subtree_extent(tree, v, w) >= limit) small = false;
+    for (int w : tree.neighbours(v)) {
+      if (w == P[k - 1] || w == P[k + 1]) continue;
+      // A spur is short (absolutely or next to the part walked so far) and light (absolutely or
+      // next to the part walked so far): a finger next to an arm is; a head next to an arm is
+      // not, however short the head's skeleton is.
+      const double extent = subtree_extent(tree, v, w);
+      const bool short_side = extent < o.spur_extent * D || extent < o.spur_ratio * walked;
+      const double weight = part_weight(tree, w, v);
+      const bool light_side = weight < o.spur_share * tree.total_weight() ||
+                              weight < o.spur_ratio * part_weight(tree, P[k - 1], v);
+      if (!short_side || !light_side) small = false;
+    }
     if (!small) {
       root = v;
       break;
     }
   }
   t.limb_root = root;
+  for (size_t k = 1; k < P.size(); ++k)
+    if (P[k] == root) t.limb_first = P[k - 1];
   t.limb_len = tree.distance(node, root) / D;
   t.limb_share = root == node ? 0.0 : part_weight(tree, node, root) / tree.total_weight();
   double r = 0;
@@ -132,6 +144,10 @@ TerminalInfo describe_terminal(const SkeletonTree& tree, int node, const Skelmat
   return t;
 }
 
+int count_ids(const std::vector<int>& ids) {
+  return ids.empty() ? 0 : *std::max_element(ids.begin(), ids.end()) + 1;
+}
+
 /// Robust (capped) squared residual.
 double rho(double x) { return std::min(x * x, 9.0); }
 
@@ -146,6 +162,101 @@ double extent_cost(const Extent& a, const Extent& b, const SkelmatchOptions& o) 
   double c = rho((a.len - b.len) / o.sigma_length) + rho((a.share - b.share) / ss);
   if (a.has_radius && b.has_radius) c += rho((a.logr - b.logr) / o.sigma_radius);
   return c;
+}
+
+/// Mean squared residual of the best-agreeing combination of own branch and limb extents (a
+/// toe's limb may agree with a leg's own branch).
+double extent_residual(const TerminalInfo& a, const TerminalInfo& b, const SkelmatchOptions& o) {
+  const Extent ea[2] = {{a.len, a.share, a.own_logr, a.has_own_radius},
+                        {a.limb_len, a.limb_share, a.logr, a.has_radius}};
+  const Extent eb[2] = {{b.len, b.share, b.own_logr, b.has_own_radius},
+                        {b.limb_len, b.limb_share, b.logr, b.has_radius}};
+  double best = std::numeric_limits<double>::infinity();
+  for (const Extent& x : ea)
+    for (const Extent& y : eb) best = std::min(best, extent_cost(x, y, o));
+  const bool radius = (a.has_radius || a.has_own_radius) && (b.has_radius || b.has_own_radius);
+  return best / (radius ? 3.0 : 2.0);
+}
+
+/// How much two terminals of one skeleton look like a symmetric pair (two arms, two front
+/// legs, two horns), in [0, 1]: they have nearly the same tree distances to the other
+/// terminals, as sorted lists (a symmetry swaps the others too; relative tolerance), and their
+/// branches and limbs agree in length, vertex share and radius (two terminals of one limb: their
+/// branches). Different limbs hanging from one junction (a head and an arm) differ in the
+/// latter, a head and a tail in the former.
+std::vector<std::vector<double>> symmetry_table(const SkeletonTree& tree,
+                                                const std::vector<TerminalInfo>& t,
+                                                const std::vector<int>& groups,
+                                                const SkelmatchOptions& o) {
+  const size_t n = t.size();
+  std::vector<std::vector<double>> g(n, std::vector<double>(n, 0.0));
+  for (size_t a = 0; a < n; ++a)
+    for (size_t b = a + 1; b < n; ++b)
+      if (t[a].node >= 0 && t[b].node >= 0) g[a][b] = g[b][a] = tree.distance(t[a].node, t[b].node);
+  std::vector<std::vector<double>> sim(n, std::vector<double>(n, 0.0));
+  for (size_t a = 0; a < n; ++a)
+    for (size_t b = a + 1; b < n; ++b) {
+      if (t[a].node < 0 || t[b].node < 0) continue;  // a pinned junction
+      if (groups[a] == groups[b]) continue;          // toes of one foot: not a symmetric pair
+      std::vector<double> pa, pb;
+      for (size_t c = 0; c < n; ++c) {
+        if (t[c].node < 0 || groups[c] == groups[a] || groups[c] == groups[b]) continue;
+        pa.push_back(g[a][c]);
+        pb.push_back(g[b][c]);
+      }
+      std::sort(pa.begin(), pa.end());
+      std::sort(pb.begin(), pb.end());
+      double geo = 0;
+      for (size_t k = 0; k < pa.size(); ++k)
+        geo += rho((pa[k] - pb[k]) / (o.symmetry_tolerance * std::max({pa[k], pb[k], 1e-12})));
+      if (!pa.empty()) geo /= static_cast<double>(pa.size());
+      double ext;
+      if (t[a].limb_root == t[b].limb_root && t[a].limb_first == t[b].limb_first) {
+        const Extent own_a{t[a].len, t[a].share, t[a].own_logr, t[a].has_own_radius};
+        const Extent own_b{t[b].len, t[b].share, t[b].own_logr, t[b].has_own_radius};
+        ext =
+            extent_cost(own_a, own_b, o) / (t[a].has_own_radius && t[b].has_own_radius ? 3.0 : 2.0);
+      } else {
+        ext = extent_residual(t[a], t[b], o);
+      }
+      // Mirror images make about equal angles with the direction from the node where they
+      // meet to the body centre (an ear and a snout do not, though alike in all else).
+      double ang = 0;
+      const int m = tree.median(t[a].node, t[b].node, tree.centre());
+      const Eigen::Vector3d axis = tree.position(tree.centre()) - tree.position(m);
+      const Eigen::Vector3d ua = tree.position(t[a].node) - tree.position(m);
+      const Eigen::Vector3d ub = tree.position(t[b].node) - tree.position(m);
+      if (axis.norm() > 0 && ua.norm() > 0 && ub.norm() > 0) {
+        const double ca = std::clamp(ua.dot(axis) / (ua.norm() * axis.norm()), -1.0, 1.0);
+        const double cb = std::clamp(ub.dot(axis) / (ub.norm() * axis.norm()), -1.0, 1.0);
+        ang = rho((std::acos(ca) - std::acos(cb)) / o.symmetry_angle);
+      }
+      const double r = (geo + ext + ang) / 3.0;
+      sim[a][b] = sim[b][a] = std::exp(-r / o.symmetry_temperature);
+    }
+  // Only mutually best pairs count (between limb groups: the toes of a foot act as one), with
+  // a strength ramping from 0 at symmetry_low to 1 at symmetry_high. A bull's horns are its
+  // most similar pair even if its legs also resemble its horns somewhat; mid-range
+  // resemblances are not structure to preserve.
+  const size_t ng = static_cast<size_t>(count_ids(groups));
+  std::vector<std::vector<double>> G(ng, std::vector<double>(ng, 0.0));
+  for (size_t a = 0; a < n; ++a)
+    for (size_t b = 0; b < n; ++b) {
+      double& x = G[static_cast<size_t>(groups[a])][static_cast<size_t>(groups[b])];
+      x = std::max(x, sim[a][b]);
+    }
+  std::vector<double> best(ng, 0.0);
+  for (size_t x = 0; x < ng; ++x)
+    for (size_t y = 0; y < ng; ++y) best[x] = std::max(best[x], G[x][y]);
+  std::vector<std::vector<double>> pairs(n, std::vector<double>(n, 0.0));
+  const double span = std::max(1e-9, o.symmetry_high - o.symmetry_low);
+  for (size_t a = 0; a < n; ++a)
+    for (size_t b = 0; b < n; ++b) {
+      const size_t x = static_cast<size_t>(groups[a]), y = static_cast<size_t>(groups[b]);
+      if (x == y || G[x][y] < best[x] || G[x][y] < best[y]) continue;
+      pairs[a][b] = std::clamp((sim[a][b] - o.symmetry_low) / span, 0.0, 1.0);
+    }
+  return pairs;
 }
 
 /// Mean of the squared, capped descriptor residuals: eccentricity and centre distance, and
@@ -200,8 +311,10 @@ class OrientationTable {
   std::vector<float> v_;
 };
 
-/// Groups terminals of one limb (same limb root, closer than 2 * spur_extent * D): the toes of
-/// a foot, the fingers of a hand. Returns a group id per terminal (ids 0.., by first member).
+/// Groups terminals of one limb that lie close together (same limb, chained by tree distances
+/// below spur_extent * D): the toes of a foot, the fingers of a hand. Not the snout and the
+/// ears of a head: those are separate features of one limb. Returns a group id per terminal
+/// (ids 0.., by first member).
 std::vector<int> limb_groups(const SkeletonTree& tree, const std::vector<TerminalInfo>& t,
                              const SkelmatchOptions& o) {
   std::vector<int> g(t.size());
@@ -213,8 +326,9 @@ std::vector<int> limb_groups(const SkeletonTree& tree, const std::vector<Termina
   };
   for (size_t a = 0; a < t.size(); ++a)
     for (size_t b = a + 1; b < t.size(); ++b)
-      if (t[a].limb_root == t[b].limb_root &&
-          tree.distance(t[a].node, t[b].node) < 2 * o.spur_extent * tree.D()) {
+      if (t[a].node >= 0 && t[b].node >= 0 && t[a].limb_root == t[b].limb_root &&
+          t[a].limb_first == t[b].limb_first &&
+          tree.distance(t[a].node, t[b].node) < o.spur_extent * tree.D()) {
         int x = find(static_cast<int>(a)), y = find(static_cast<int>(b));
         if (x != y) g[static_cast<size_t>(std::max(x, y))] = std::min(x, y);
       }
@@ -224,6 +338,21 @@ std::vector<int> limb_groups(const SkeletonTree& tree, const std::vector<Termina
     int r = find(static_cast<int>(a));
     if (id[static_cast<size_t>(r)] < 0) id[static_cast<size_t>(r)] = next++;
     out[a] = id[static_cast<size_t>(r)];
+  }
+  return out;
+}
+
+/// Limb id per terminal (ids 0.., by first member): terminals whose limbs are one subtree (same
+/// limb root, same first node). Terminals whose limb is empty are a limb each.
+std::vector<int> limb_ids(const std::vector<TerminalInfo>& t) {
+  std::vector<int> out(t.size(), -1);
+  int next = 0;
+  for (size_t a = 0; a < t.size(); ++a) {
+    for (size_t b = 0; b < a && out[a] < 0; ++b)
+      if (t[a].limb_first >= 0 && t[a].limb_root == t[b].limb_root &&
+          t[a].limb_first == t[b].limb_first)
+        out[a] = out[b];
+    if (out[a] < 0) out[a] = next++;
   }
   return out;
 }
@@ -277,10 +406,14 @@ class Search {
     for (const auto& t : tgt_) nodes_t_.push_back(t.node);
     gsrc_ = limb_groups(S, src_, o);
     gtgt_ = limb_groups(T, tgt_, o);
+    ngs_ = static_cast<size_t>(count_ids(gsrc_));
+    ngt_ = static_cast<size_t>(count_ids(gtgt_));
+    lsrc_ = limb_ids(src_);
+    ltgt_ = limb_ids(tgt_);
     // A limb none of whose terminals is matched costs what the limb is worth beyond what its
     // terminals already cost (dropping a whole camel leg is not as cheap as its toe stubs).
     auto extras = [&](const std::vector<TerminalInfo>& v, const std::vector<int>& g) {
-      size_t n = g.empty() ? 0 : static_cast<size_t>(*std::max_element(g.begin(), g.end()) + 1);
+      const size_t n = static_cast<size_t>(count_ids(g));
       std::vector<double> len(n, 0.0), share(n, 0.0), own(n, 0.0), extra(n, 0.0);
       for (size_t k = 0; k < v.size(); ++k) {
         size_t a = static_cast<size_t>(g[k]);
@@ -308,10 +441,10 @@ class Search {
     };
     twin_s_ = twins(S, src_, gsrc_);
     twin_t_ = twins(T, tgt_, gtgt_);
-    gextra_s_ = extras(src_, gsrc_);
-    gextra_t_ = extras(tgt_, gtgt_);
-    glast_s_.assign(gextra_s_.size(), 0);
-    for (size_t i = 0; i < nfs_; ++i) glast_s_[static_cast<size_t>(gsrc_[i])] = i;
+    lextra_s_ = extras(src_, lsrc_);
+    lextra_t_ = extras(tgt_, ltgt_);
+    llast_s_.assign(lextra_s_.size(), 0);
+    for (size_t i = 0; i < nfs_; ++i) llast_s_[static_cast<size_t>(lsrc_[i])] = i;
     for (const auto& p : pins) {
       nodes_s_.push_back(p.first);
       nodes_t_.push_back(p.second);
@@ -335,6 +468,36 @@ class Search {
     os_ = std::make_unique<OrientationTable>(S, nodes_s_);
     ot_ = std::make_unique<OrientationTable>(T, nodes_t_);
 
+    // Symmetric pairs among all terminals taking part, the pinned ones included (after the
+    // free ones, as in nodes_s_ / nodes_t_); pinned junctions take no part (node -1).
+    auto with_pins = [&](const SkeletonTree& tree, const std::vector<TerminalInfo>& free,
+                         bool source) {
+      std::vector<TerminalInfo> all = free;
+      const std::vector<int>& terms = tree.skeleton().terminals;
+      for (const auto& p : pins) {
+        const int v = source ? p.first : p.second;
+        if (std::find(terms.begin(), terms.end(), v) != terms.end()) {
+          all.push_back(describe_terminal(tree, v, o));
+        } else {
+          TerminalInfo none;
+          none.node = -1;
+          all.push_back(none);
+        }
+      }
+      return all;
+    };
+    const std::vector<TerminalInfo> all_s = with_pins(S, src_, true);
+    const std::vector<TerminalInfo> all_t = with_pins(T, tgt_, false);
+    sym_s_ = symmetry_table(S, all_s, limb_groups(S, all_s, o), o);
+    sym_t_ = symmetry_table(T, all_t, limb_groups(T, all_t, o), o);
+    auto strongest = [](const std::vector<std::vector<double>>& p) {
+      std::vector<double> h(p.size(), 0.0);
+      for (size_t a = 0; a < p.size(); ++a)
+        for (double x : p[a]) h[a] = std::max(h[a], x);
+      return h;
+    };
+    has_s_ = strongest(sym_s_);
+    has_t_ = strongest(sym_t_);
     cu_.assign(nfs_, std::vector<double>(nft_, 0.0));
     cand_.assign(nfs_, {});
     for (size_t i = 0; i < nfs_; ++i) {
@@ -365,9 +528,9 @@ class Search {
   void run() {
     assign_.assign(nfs_, -1);
     used_.assign(nft_, 0);
-    gmatched_s_.assign(gextra_s_.size(), 0);
-    gpartner_s_.assign(gextra_s_.size(), -1);
-    gpartner_t_.assign(gextra_t_.size(), -1);
+    lmatched_s_.assign(lextra_s_.size(), 0);
+    gpartner_s_.assign(ngs_, -1);
+    gpartner_t_.assign(ngt_, -1);
     matched_ = pins_;
     dfs(0, Terms());
   }
@@ -381,7 +544,7 @@ class Search {
     share->assign(nfs_, 0.0);
     if (electors_.empty()) return result;
     const double c0 = electors_.front().cost;
-    const size_t ngs = gextra_s_.size(), ngt = gextra_t_.size();  // group counts
+    const size_t ngs = ngs_, ngt = ngt_;  // group counts
     std::vector<std::vector<double>> V(nfs_, std::vector<double>(nft_ + 1, 0.0));
     std::vector<double> vtnone(nft_, 0.0);
     std::vector<std::vector<double>> G(ngs, std::vector<double>(ngt, 0.0));
@@ -472,16 +635,16 @@ class Search {
     Terms t;
     std::vector<std::pair<size_t, size_t>> m = pins_;
     std::vector<char> used(nft_, 0);
-    std::vector<char> gs_hit(gextra_s_.size(), 0), gt_hit(gextra_t_.size(), 0);
+    std::vector<char> ls_hit(lextra_s_.size(), 0), lt_hit(lextra_t_.size(), 0);
     for (size_t i = 0; i < nfs_; ++i)
       if (assign[i] >= 0) {
-        gs_hit[static_cast<size_t>(gsrc_[i])] = 1;
-        gt_hit[static_cast<size_t>(gtgt_[static_cast<size_t>(assign[i])])] = 1;
+        ls_hit[static_cast<size_t>(lsrc_[i])] = 1;
+        lt_hit[static_cast<size_t>(ltgt_[static_cast<size_t>(assign[i])])] = 1;
       }
-    for (size_t a = 0; a < gextra_s_.size(); ++a)
-      if (!gs_hit[a]) t.unmatched += gextra_s_[a];
-    for (size_t b = 0; b < gextra_t_.size(); ++b)
-      if (!gt_hit[b]) t.unmatched += gextra_t_[b];
+    for (size_t a = 0; a < lextra_s_.size(); ++a)
+      if (!ls_hit[a]) t.unmatched += lextra_s_[a];
+    for (size_t b = 0; b < lextra_t_.size(); ++b)
+      if (!lt_hit[b]) t.unmatched += lextra_t_[b];
     for (size_t i = 0; i < nfs_; ++i) {
       int j = assign[i];
       if (j < 0) {
@@ -570,10 +733,14 @@ class Search {
     return raw;
   }
   json descriptors() const {
-    auto one = [](const std::vector<TerminalInfo>& v, const std::vector<int>& groups) {
+    auto one = [](const std::vector<TerminalInfo>& v, const std::vector<int>& groups,
+                  const std::vector<int>& limbs, const std::vector<std::vector<double>>& sym) {
       json a = json::array();
       for (size_t k = 0; k < v.size(); ++k) {
         const TerminalInfo& t = v[k];
+        json partners = json::object();
+        for (size_t q = 0; q < v.size(); ++q)
+          if (sym[k][q] > 0) partners[std::to_string(v[q].node)] = sym[k][q];
         a.push_back({{"node", t.node},
                      {"eccentricity", t.ecc},
                      {"centre_distance", t.dcore},
@@ -581,9 +748,12 @@ class Search {
                      {"vertex_share", t.share},
                      {"limb_root", t.limb_root},
                      {"limb_group", groups[k]},
+                     {"limb", limbs[k]},
                      {"limb_length", t.limb_len},
                      {"limb_share", t.limb_share},
                      {"log_radius", t.has_radius ? json(t.logr) : json(nullptr)},
+                     {"own_log_radius", t.has_own_radius ? json(t.own_logr) : json(nullptr)},
+                     {"symmetric_with", partners},
                      {"unmatched_cost", t.unmatched_cost}});
       }
       std::stable_sort(a.begin(), a.end(), [](const json& x, const json& y) {
@@ -591,14 +761,27 @@ class Search {
       });
       return a;
     };
-    return {{"source", one(src_, gsrc_)}, {"target", one(tgt_, gtgt_)}};
+    return {{"source", one(src_, gsrc_, lsrc_, sym_s_)},
+            {"target", one(tgt_, gtgt_, ltgt_, sym_t_)}};
   }
 
  private:
   /// Cost of the relation between pairs (i, j) and (a, b): their skeleton-geodesic distances
-  /// (units of D) should agree.
+  /// (units of D) should agree, within a tolerance growing with the distance, and so should
+  /// their symmetric-pair structure.
   double relation(size_t i, size_t j, size_t a, size_t b) const {
-    return rho((gs_[i][a] - gt_[j][b]) / o_.sigma_geodesic);
+    const double gs = gs_[i][a], gt = gt_[j][b];
+    double c = rho((gs - gt) / (o_.sigma_geodesic + o_.sigma_geodesic_relative * std::max(gs, gt)));
+    // Symmetric pairs map to symmetric pairs (arms to arms, not an arm and the head). Only a
+    // contradiction costs: a pair on one side whose partners on the other side belong to other
+    // pairs (a missed pair on one side, e.g. a lifted leg, does not).
+    if (o_.symmetry_weight > 0) {
+      const double ps = sym_s_[i][a], pt = sym_t_[j][b];
+      const double c1 = ps * std::max(0.0, std::max(has_t_[j], has_t_[b]) - pt);
+      const double c2 = pt * std::max(0.0, std::max(has_s_[i], has_s_[a]) - ps);
+      c += o_.symmetry_weight * std::max(c1, c2);
+    }
+    return c;
   }
 
   /// Pairwise and orientation cost of adding pair (i, j) to the matched list m.
@@ -620,27 +803,70 @@ class Search {
     return t;
   }
 
-  /// Admissible bound of the cost still to come from the undecided source terminals: each
-  /// costs at least the cheaper of staying unmatched and its best free candidate, the latter
-  /// counting the relations to the pairs matched so far (later relations only add).
-  double rest_bound(size_t depth) const {
-    double lb = 0;
-    for (size_t d = depth; d < nfs_; ++d) {
-      double best = src_[d].unmatched_cost;
-      for (int j : cand_[d]) {  // ascending unary cost
-        const size_t jj = static_cast<size_t>(j);
-        double c = cu_[d][jj];
-        if (c >= best) break;
-        if (used_[jj]) continue;
-        for (const auto& m : matched_) {
-          c += wp_min_ * relation(d, jj, m.first, m.second);
-          if (c >= best) break;
-        }
-        best = std::min(best, c);
+  /// Admissible bound of the cost still to come, the larger of two relaxations. (1) Every
+  /// undecided source terminal costs at least the cheaper of staying unmatched and its best
+  /// free candidate, plus the unmatched costs of the targets that must stay free
+  /// (target_bound). (2) Every free target terminal costs its unmatched cost (and a target limb
+  /// none of whose terminals is matched its extra cost), and every undecided source terminal at
+  /// least the cheaper of staying unmatched and its best free candidate minus what matching
+  /// that candidate saves (candidates may be shared). In both, a source limb whose undecided
+  /// terminals all prefer staying unmatched pays the cheaper of its extra cost and matching one
+  /// of them. Candidate costs count the pairwise relations to the pairs matched so far at the
+  /// weight `wp` (later relations and the orientation term only add).
+  double rest_bound(size_t depth, double wp) const {
+    double lb1 = target_bound(depth), lb2 = 0, smax = 0;
+    std::vector<char> lt_hit(lextra_t_.size(), 0);
+    for (size_t j = 0; j < nft_; ++j)
+      if (used_[j]) lt_hit[static_cast<size_t>(ltgt_[j])] = 1;
+    for (size_t b = 0; b < lextra_t_.size(); ++b)
+      if (!lt_hit[b]) lb2 += lextra_t_[b];
+    auto saving = [&](size_t j) {
+      const size_t b = static_cast<size_t>(ltgt_[j]);
+      return tgt_[j].unmatched_cost + (lt_hit[b] ? 0.0 : lextra_t_[b]);
+    };
+    for (size_t j = 0; j < nft_; ++j)
+      if (!used_[j]) {
+        lb2 += tgt_[j].unmatched_cost;
+        smax = std::max(smax, saving(j));
       }
-      lb += best;
+    // Per source limb: sums of the members' bounds, and the least extra cost of matching one.
+    const size_t nl = lextra_s_.size();
+    const double inf = std::numeric_limits<double>::infinity();
+    std::vector<double> sum1(nl, 0.0), sum2(nl, 0.0), step1(nl, inf), step2(nl, inf);
+    std::vector<char> any(nl, 0);
+    const size_t m = matched_.size();
+    for (size_t d = depth; d < nfs_; ++d) {
+      const double u = src_[d].unmatched_cost;
+      double b1 = inf, b2 = inf;  // best match values of the two relaxations
+      for (int j : cand_[d]) {    // ascending unary cost
+        const size_t jj = static_cast<size_t>(j);
+        if (cu_[d][jj] >= std::min(u, b1) && cu_[d][jj] - smax >= std::min(u, b2)) break;
+        if (used_[jj]) continue;
+        const double sv = saving(jj);
+        const double limit = std::max(std::min(u, b1), std::min(u, b2) + sv);
+        double c = cu_[d][jj];
+        for (size_t p = 0; p < m && c < limit; ++p)
+          c += wp * relation(d, jj, matched_[p].first, matched_[p].second);
+        b1 = std::min(b1, c);
+        b2 = std::min(b2, c - sv);
+      }
+      const size_t limb = static_cast<size_t>(lsrc_[d]);
+      sum1[limb] += std::min(u, b1);
+      sum2[limb] += std::min(u, b2);
+      step1[limb] = std::min(step1[limb], std::max(0.0, b1 - u));
+      step2[limb] = std::min(step2[limb], std::max(0.0, b2 - u));
+      any[limb] = 1;
     }
-    return lb;
+    for (size_t a = 0; a < nl; ++a) {
+      if (!any[a]) continue;
+      lb1 += sum1[a];
+      lb2 += sum2[a];
+      if (lmatched_s_[a] == 0) {
+        lb1 += std::min(lextra_s_[a], step1[a]);
+        lb2 += std::min(lextra_s_[a], step2[a]);
+      }
+    }
+    return std::max(lb1, lb2);
   }
 
   double target_bound(size_t depth) const {
@@ -665,9 +891,15 @@ class Search {
       aborted_ = true;
       return;
     }
-    const double cost = bound_total(terms);
+    // At most k_final pairs can come out of this node; the relation weights only shrink with
+    // the number of pairs, so those of k_final bound the final cost from below.
+    const int k_final = std::min(k_max_, static_cast<int>(matched_.size() + (nfs_ - depth)));
+    const double wp = pair_weight(std::max(3, k_final)),
+                 wo = orientation_weight(std::max(3, k_final));
+    const double cost =
+        terms.unary + terms.unmatched + wp * terms.pairwise + wo * terms.orientation;
     double bound = cost + lb_rest_[depth] + target_bound(depth);
-    if (!electors_.empty()) bound = cost + rest_bound(depth) + target_bound(depth);
+    if (!electors_.empty()) bound = cost + rest_bound(depth, wp);
     if (!electors_.empty()) {
       if (static_cast<int>(electors_.size()) >= o_.electors &&
           bound > electors_.back().cost + 1e-12)
@@ -677,15 +909,15 @@ class Search {
     if (depth == nfs_) {
       Elector e;
       e.terms = terms;
-      std::vector<char> gt_hit(gextra_t_.size(), 0);
+      std::vector<char> lt_hit(lextra_t_.size(), 0);
       for (size_t j = 0; j < nft_; ++j) {
         if (!used_[j])
           e.terms.unmatched += tgt_[j].unmatched_cost;
         else
-          gt_hit[static_cast<size_t>(gtgt_[j])] = 1;
+          lt_hit[static_cast<size_t>(ltgt_[j])] = 1;
       }
-      for (size_t b = 0; b < gextra_t_.size(); ++b)
-        if (!gt_hit[b]) e.terms.unmatched += gextra_t_[b];
+      for (size_t b = 0; b < lextra_t_.size(); ++b)
+        if (!lt_hit[b]) e.terms.unmatched += lextra_t_[b];
       e.terms = finalize(e.terms, static_cast<int>(matched_.size()));
       e.cost = e.terms.total();
       e.assign = assign_;
@@ -724,7 +956,8 @@ class Search {
     }
     Terms none;
     none.unmatched = src_[depth].unmatched_cost;
-    if (glast_s_[g] == depth && gmatched_s_[g] == 0) none.unmatched += gextra_s_[g];
+    const size_t limb = static_cast<size_t>(lsrc_[depth]);
+    if (llast_s_[limb] == depth && lmatched_s_[limb] == 0) none.unmatched += lextra_s_[limb];
     options.push_back({none.total(), -1, none});
     std::stable_sort(options.begin(), options.end(),
                      [](const Option& a, const Option& b) { return a.inc < b.inc; });
@@ -738,7 +971,7 @@ class Search {
       if (op.j >= 0) {
         used_[static_cast<size_t>(op.j)] = 1;
         matched_.push_back({depth, static_cast<size_t>(op.j)});
-        ++gmatched_s_[g];
+        ++lmatched_s_[limb];
       }
       const int saved_s = gpartner_s_[g];
       const size_t gt = op.j >= 0 ? static_cast<size_t>(gtgt_[static_cast<size_t>(op.j)]) : 0;
@@ -753,7 +986,7 @@ class Search {
         gpartner_t_[gt] = saved_t;
         used_[static_cast<size_t>(op.j)] = 0;
         matched_.pop_back();
-        --gmatched_s_[g];
+        --lmatched_s_[limb];
       }
       assign_[depth] = -1;
       if (aborted_) return;
@@ -770,13 +1003,17 @@ class Search {
   int k_max_ = 3;
   double wp_min_ = 1, wo_min_ = 1;
   std::vector<std::vector<double>> gs_, gt_, cu_;
+  std::vector<std::vector<double>> sym_s_, sym_t_;  ///< symmetric-pair strengths (free terminals)
+  std::vector<double> has_s_, has_t_;               ///< strongest pair of each free terminal
   std::unique_ptr<OrientationTable> os_, ot_;
   std::vector<std::vector<int>> cand_;
   std::vector<int> gsrc_, gtgt_;              ///< limb group of each free terminal
-  std::vector<double> gextra_s_, gextra_t_;   ///< extra cost of a wholly unmatched limb group
-  std::vector<size_t> glast_s_;               ///< last search position of each source group
+  size_t ngs_ = 0, ngt_ = 0;                  ///< numbers of limb groups
+  std::vector<int> lsrc_, ltgt_;              ///< limb of each free terminal
+  std::vector<double> lextra_s_, lextra_t_;   ///< extra cost of a wholly unmatched limb
+  std::vector<size_t> llast_s_;               ///< last search position of each source limb
   std::vector<int> twin_s_, twin_t_;          ///< the earlier twin of each terminal, or -1
-  std::vector<int> gmatched_s_;               ///< DFS: matched members per source group
+  std::vector<int> lmatched_s_;               ///< DFS: matched members per source limb
   std::vector<int> gpartner_s_, gpartner_t_;  ///< DFS: the group each group is matched into
   std::vector<double> lb_rest_;
   std::vector<int> tsorted_;

@@ -79,19 +79,36 @@ int main(int argc, char** argv) {
   SkelmatchOptions opt;
   app.add_param("--sigma-geodesic", opt.sigma_geodesic,
                 "Tolerance of feature-to-feature skeleton geodesics (units of D)");
+  app.add_param("--sigma-geodesic-relative", opt.sigma_geodesic_relative,
+                "... plus this fraction of the longer distance (proportions differ)");
   app.add_param("--sigma-eccentricity", opt.sigma_eccentricity,
                 "Tolerance of a terminal's mean geodesic distance (units of D)");
   app.add_param("--sigma-length", opt.sigma_length, "Tolerance of limb and branch lengths (D)");
   app.add_param("--spur-extent", opt.spur_extent,
-                "Limbs pass junctions whose side subtrees are shorter than this * D ...");
-  app.add_param("--spur-ratio", opt.spur_ratio,
-                "... or this * the distance walked (toes, fingers)");
+                "Limbs pass junctions whose side subtrees (toes, fingers) are shorter than this "
+                "* D or --spur-ratio * the distance walked ...");
+  app.add_param("--spur-share", opt.spur_share,
+                "... and lighter than this share of all vertices or --spur-ratio * the weight of "
+                "the part walked");
+  app.add_param("--spur-ratio", opt.spur_ratio, "See --spur-extent and --spur-share");
   app.add_param("--sigma-radius", opt.sigma_radius,
                 "Tolerance of log(limb radius / median radius)");
   app.add_param("--sigma-share-base", opt.sigma_share_base,
                 "Tolerance of branch vertex shares: constant part");
   app.add_param("--sigma-share-relative", opt.sigma_share_relative,
                 "Tolerance of branch vertex shares: part proportional to the share");
+  app.add_param("--symmetry-weight", opt.symmetry_weight,
+                "Cost of a relation contradicting the symmetric pairs (arms map to arms, not to "
+                "an arm and the head); 0 disables it");
+  app.add_param("--symmetry-temperature", opt.symmetry_temperature,
+                "Symmetric-pair score: exp(-residual / this)");
+  app.add_param("--symmetry-tolerance", opt.symmetry_tolerance,
+                "Symmetric pairs: relative tolerance of their distances to the other terminals");
+  app.add_param("--symmetry-angle", opt.symmetry_angle,
+                "Symmetric pairs: tolerance of their angles with the body axis (radians)");
+  app.add_param("--symmetry-low", opt.symmetry_low,
+                "Symmetric pairs: mutually best pairs scoring this count 0 ...");
+  app.add_param("--symmetry-high", opt.symmetry_high, "... and this or more count fully");
   app.add_param("--orientation-weight", opt.orientation_weight,
                 "Weight of the left/right (triple product) term; 0 disables it");
   app.add_param("--orientation-conditioning", opt.orientation_conditioning,
@@ -117,12 +134,18 @@ int main(int argc, char** argv) {
   return app.run(argc, argv, [&]() {
     if (opt.sigma_geodesic <= 0 || opt.sigma_eccentricity <= 0 || opt.sigma_length <= 0 ||
         opt.sigma_radius <= 0 || opt.sigma_share_base <= 0 || opt.sigma_share_relative < 0 ||
-        opt.orientation_conditioning <= 0 || opt.vote_temperature <= 0)
-      throw UsageError("the sigma, conditioning and temperature parameters must be positive");
-    if (opt.spur_extent < 0 || opt.spur_ratio < 0)
-      throw UsageError("--spur-extent and --spur-ratio must not be negative");
-    if (opt.orientation_weight < 0 || opt.unmatched_base < 0 || opt.unmatched_length < 0 ||
-        opt.unmatched_share < 0 || opt.elector_window < 0)
+        opt.orientation_conditioning <= 0 || opt.vote_temperature <= 0 ||
+        opt.symmetry_temperature <= 0 || opt.symmetry_tolerance <= 0 || opt.symmetry_angle <= 0)
+      throw UsageError(
+          "the sigma, tolerance, conditioning and temperature parameters must be positive");
+    if (!(opt.symmetry_high > opt.symmetry_low))
+      throw UsageError("--symmetry-high must be greater than --symmetry-low");
+    if (opt.spur_extent < 0 || opt.spur_ratio < 0 || opt.spur_share < 0)
+      throw UsageError("--spur-extent, --spur-share and --spur-ratio must not be negative");
+    if (opt.sigma_geodesic_relative < 0)
+      throw UsageError("--sigma-geodesic-relative must not be negative");
+    if (opt.orientation_weight < 0 || opt.symmetry_weight < 0 || opt.unmatched_base < 0 ||
+        opt.unmatched_length < 0 || opt.unmatched_share < 0 || opt.elector_window < 0)
       throw UsageError("weights, unmatched costs and the elector window must not be negative");
     if (opt.length_smoothing < 0) throw UsageError("--length-smoothing must not be negative");
     if (opt.candidates_per_terminal < 1 || opt.max_terminals < 1 || opt.electors < 1 ||

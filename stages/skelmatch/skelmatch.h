@@ -23,20 +23,42 @@ namespace xparam {
 struct SkelmatchOptions {
   /// Tolerance of the skeleton-geodesic distance between two matched terminals (units of D).
   double sigma_geodesic = 0.08;
+  /// ... plus this fraction of the longer of the two distances (proportions differ between
+  /// species: a camel's legs are twice as long as a cow's, in units of D).
+  double sigma_geodesic_relative = 0.2;
   /// Tolerance of the vertex-weighted mean geodesic distance of a terminal (units of D).
-  double sigma_eccentricity = 0.06;
+  double sigma_eccentricity = 0.12;
   /// Tolerance of limb and terminal branch lengths (units of D).
-  double sigma_length = 0.10;
+  double sigma_length = 0.15;
   /// A terminal's limb runs from it towards the body centre through junctions whose side
-  /// subtrees are all shorter than max(spur_extent * D, spur_ratio * distance walked) (toes,
-  /// fingers, ears), and ends at the first junction with a longer side subtree.
+  /// subtrees are all spurs (toes, fingers, ears) and ends at the first junction with a side
+  /// subtree that is not. A spur is short (extent below max(spur_extent * D, spur_ratio *
+  /// distance walked)) and light (vertex weight below max(spur_share * total, spur_ratio *
+  /// weight of the part walked)): a head next to an arm is no spur, however short.
   double spur_extent = 0.1;
+  double spur_share = 0.1;
   double spur_ratio = 0.5;
   /// Tolerance of log(mean limb radius / median radius).
   double sigma_radius = 0.6;
   /// Tolerance of the vertex share of a limb or terminal branch: base + relative * share.
   double sigma_share_base = 0.02;
   double sigma_share_relative = 0.35;
+  /// Symmetric pairs should map to symmetric pairs (arms to arms, not to an arm and the head).
+  /// Two terminals of one skeleton score exp(-residual / temperature), the residual being the
+  /// mean of: the squared relative differences (/ tolerance) of their sorted tree distances to
+  /// the other terminals, their extents' mean squared residual, and the squared difference
+  /// (/ angle, radians) of their angles with the direction from where they meet to the body
+  /// centre. Mutually best scoring pairs (limb groups acting as one) are symmetric pairs, with a
+  /// strength ramping from 0 at `low` to 1 at `high`. A relation between two matched pairs that
+  /// contradicts this structure (a symmetric pair on one side whose partners on the other side
+  /// have other partners) costs up to `weight` (in units of a capped relation residual); 0
+  /// disables the term.
+  double symmetry_weight = 20.0;
+  double symmetry_temperature = 0.5;
+  double symmetry_tolerance = 0.2;
+  double symmetry_angle = 0.6;
+  double symmetry_low = 0.7;
+  double symmetry_high = 0.9;
   /// Weight of the extrinsic left/right (triple product sign) term; 0 disables it.
   double orientation_weight = 2.0;
   /// |normalised triple product| at which a flipped triple costs fully (smaller: linearly less).
@@ -47,14 +69,14 @@ struct SkelmatchOptions {
   double unmatched_length = 10.0;
   double unmatched_share = 20.0;
   /// Search: target candidates kept per source terminal (best unary cost first).
-  int candidates_per_terminal = 8;
+  int candidates_per_terminal = 16;
   /// Search: at most this many terminals per skeleton take part (most important first); the
   /// rest are reported unmatched.
   int max_terminals = 40;
   /// Search: number of best complete candidates (electors) kept for voting.
   int electors = 48;
   /// Search: electors may cost at most this much more than the best one.
-  double elector_window = 4.0;
+  double elector_window = 2.0;
   /// Voting: elector weight exp(-(cost - best) / temperature).
   double vote_temperature = 0.5;
   /// Search: expansion budget (the best electors found so far are used when it runs out).
@@ -62,9 +84,11 @@ struct SkelmatchOptions {
   /// Lengths are measured on branch polylines smoothed this many times (robust to zig-zags).
   int length_smoothing = 10;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SkelmatchOptions, sigma_geodesic, sigma_eccentricity,
-                                   sigma_length, spur_extent, spur_ratio, sigma_radius,
-                                   sigma_share_base, sigma_share_relative, orientation_weight,
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SkelmatchOptions, sigma_geodesic, sigma_geodesic_relative,
+                                   sigma_eccentricity, sigma_length, spur_extent, spur_share,
+                                   spur_ratio, sigma_radius, sigma_share_base, sigma_share_relative,
+                                   symmetry_weight, symmetry_temperature, symmetry_tolerance,
+                                   symmetry_angle, symmetry_low, symmetry_high, orientation_weight,
                                    orientation_conditioning, unmatched_base, unmatched_length,
                                    unmatched_share, candidates_per_terminal, max_terminals,
                                    electors, elector_window, vote_temperature, search_budget,
