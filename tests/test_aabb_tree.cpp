@@ -9,51 +9,13 @@
 #include "common/barycentric.h"
 #include "common/log.h"
 
+#include "test_support.h"
+
 using namespace xparam;
+using xparam::testing::icosphere;
 
 namespace {
 
-// Icosahedron subdivided `level` times, projected to the unit sphere, radii perturbed by up to
-// `bumps` (so that exact distance ties are rare); outward.
-Mesh icosphere(int level, double bumps, uint64_t seed = 1) {
-  const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
-                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
-                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  std::vector<std::array<int, 3>> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
-                                       {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
-                                       {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
-                                       {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
-  for (auto& p : v) p.normalize();
-  for (int l = 0; l < level; ++l) {
-    std::map<std::pair<int, int>, int> mid;
-    auto midpoint = [&](int a, int b) {
-      auto key = std::minmax(a, b);
-      auto it = mid.find(key);
-      if (it != mid.end()) return it->second;
-      v.push_back((v[static_cast<size_t>(a)] + v[static_cast<size_t>(b)]).normalized());
-      return mid[key] = static_cast<int>(v.size()) - 1;
-    };
-    std::vector<std::array<int, 3>> nf;
-    for (const auto& tri : f) {
-      int a = midpoint(tri[0], tri[1]), b = midpoint(tri[1], tri[2]), c = midpoint(tri[2], tri[0]);
-      nf.push_back({tri[0], a, c});
-      nf.push_back({tri[1], b, a});
-      nf.push_back({tri[2], c, b});
-      nf.push_back({a, b, c});
-    }
-    f.swap(nf);
-  }
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  Mesh m;
-  m.V.resize(static_cast<int>(v.size()), 3);
-  for (size_t i = 0; i < v.size(); ++i)
-    m.V.row(static_cast<int>(i)) = (1.0 + bumps * u(rng)) * v[i].transpose();
-  m.F.resize(static_cast<int>(f.size()), 3);
-  for (size_t i = 0; i < f.size(); ++i) m.F.row(static_cast<int>(i)) << f[i][0], f[i][1], f[i][2];
-  return m;
-}
 
 ClosestPoint brute_force(const Mesh& m, const Eigen::Vector3d& q) {
   ClosestPoint best;
@@ -116,7 +78,7 @@ TEST(Barycentric, ClosestPointOnTriangleRegions) {
 }
 
 TEST(AabbTree, ClosestPointEqualsBruteForce) {
-  const Mesh m = icosphere(3, 0.05);  // 1280 faces
+  const Mesh m = icosphere(3, 1.0, 0.05);  // 1280 faces
   const AabbTree tree(m);
   ASSERT_EQ(tree.num_faces(), m.num_faces()) << "tree over every face";
   const Eigen::MatrixXd Q = random_queries(600, 3);
@@ -142,7 +104,7 @@ TEST(AabbTree, ClosestPointEqualsBruteForce) {
 }
 
 TEST(AabbTree, BatchWarmStartAndThreadsGiveTheSameAnswer) {
-  const Mesh m = icosphere(4, 0.02);
+  const Mesh m = icosphere(4, 1.0, 0.02);
   const AabbTree tree(m);
   const Eigen::MatrixXd Q = random_queries(3000, 5);
   const std::vector<ClosestPoint> one = tree.closest_points(Q, 1);
@@ -158,7 +120,7 @@ TEST(AabbTree, BatchWarmStartAndThreadsGiveTheSameAnswer) {
 }
 
 TEST(AabbTree, TwentyThousandQueriesOnTwentyThousandFacesAreFast) {
-  const Mesh m = icosphere(5, 0.01);  // 20480 faces
+  const Mesh m = icosphere(5, 1.0, 0.01);  // 20480 faces
   Stopwatch build;
   const AabbTree tree(m);
   const double tb = build.seconds();

@@ -1,6 +1,7 @@
 // Helpers shared by the unit tests: temporary folders, paths to data.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "common/mesh.h"
@@ -21,5 +22,9 @@ std::string stage_binary(const std::string& stage);
 int run_command(const std::string& command, std::string* output = nullptr);
 /// An axis-aligned cube of side 1 centred at the origin (8 vertices, 12 faces), outward.
 Mesh unit_cube();
+/// Icosahedron subdivided `level` times (20 * 4^level faces), projected to the sphere of the
+/// given radius, each vertex's radius then scaled by 1 + bumps * u, u uniform in [-1, 1]
+/// (seeded; so that exact distance ties are rare); outward.
+Mesh icosphere(int level, double radius = 1.0, double bumps = 0.0, uint64_t seed = 1);
 
 }  // namespace xparam::testing

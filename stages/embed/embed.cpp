@@ -14,36 +14,11 @@
 #include "common/l2_stretch.h"
 #include "common/log.h"
 #include "common/mean_value_weights.h"
+#include "common/parallel_for.h"
 
 namespace xparam {
 
 namespace {
-
-// Runs work(k) for k = 0..n-1 on `threads` threads; rethrows the exception of the lowest k that
-// failed, so errors do not depend on scheduling.
-void parallel_for_parts(int n, int threads, const std::function<void(int)>& work) {
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(std::max(n, 0)));
-  std::atomic<int> next{0};
-  auto worker = [&] {
-    for (int k = next++; k < n; k = next++) {
-      try {
-        work(k);
-      } catch (...) {
-        errors[static_cast<size_t>(k)] = std::current_exception();
-      }
-    }
-  };
-  const int t = std::max(1, std::min(threads, n));
-  if (t == 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    for (int i = 0; i < t; ++i) pool.emplace_back(worker);
-    for (auto& th : pool) th.join();
-  }
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
-}
 
 Eigen::MatrixXd loop_points(const PartMesh& pm) {
   Eigen::MatrixXd P(static_cast<Eigen::Index>(pm.circle.size()), 3);
@@ -237,7 +212,7 @@ Embedding run_embed(const EmbedOptions& options, const Segmentation& seg, const 
                     &emb.parts[static_cast<size_t>(k)].matching_angles);
     emb.parts[static_cast<size_t>(k)].id = k;
   }
-  parallel_for_parts(2 * np, options.threads, [&](int job) {
+  parallel_for(2 * np, options.threads, [&](int job) {
     const int k = job / 2;
     const bool src = job % 2 == 0;
     const std::string label = "part " + std::to_string(k) + (src ? " source" : " target");

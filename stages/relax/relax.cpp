@@ -16,35 +16,10 @@
 #include "common/locate_in_triangulation.h"
 #include "common/log.h"
 #include "common/mean_value_weights.h"
+#include "common/parallel_for.h"
 
 namespace xparam {
 namespace {
-
-// Runs work(k) for k = 0..n-1 on `threads` threads; rethrows the exception of the lowest k that
-// failed, so errors do not depend on scheduling.
-void parallel_for_parts(int n, int threads, const std::function<void(int)>& work) {
-  std::vector<std::exception_ptr> errors(static_cast<size_t>(std::max(n, 0)));
-  std::atomic<int> next{0};
-  auto worker = [&] {
-    for (int k = next++; k < n; k = next++) {
-      try {
-        work(k);
-      } catch (...) {
-        errors[static_cast<size_t>(k)] = std::current_exception();
-      }
-    }
-  };
-  const int t = std::max(1, std::min(threads, n));
-  if (t == 1) {
-    worker();
-  } else {
-    std::vector<std::thread> pool;
-    for (int i = 0; i < t; ++i) pool.emplace_back(worker);
-    for (auto& th : pool) th.join();
-  }
-  for (auto& e : errors)
-    if (e) std::rethrow_exception(e);
-}
 
 std::string fmt(double x, int precision = 4) {
   std::ostringstream os;
@@ -530,7 +505,7 @@ PartMapSet run_relax(const RelaxOptions& options, const Segmentation& seg,
   out.target_vertices = target.num_vertices();
   out.target_faces = target.num_faces();
   out.parts.resize(inputs.size());
-  parallel_for_parts(static_cast<int>(inputs.size()), options.threads, [&](int k) {
+  parallel_for(static_cast<int>(inputs.size()), options.threads, [&](int k) {
     PartMap pm = relax_part(options, inputs[static_cast<size_t>(k)], "part " + std::to_string(k));
     pm.id = k;
     out.parts[static_cast<size_t>(k)] = std::move(pm);
