@@ -27,6 +27,9 @@
 
 using namespace xparam;
 
+using xparam::testing::boundary_loops;
+using xparam::testing::make_side;
+
 namespace {
 
 // The stages log per part; keep the test output readable.
@@ -40,43 +43,6 @@ double jitter(int i, int salt) {
   return 2 * (x - std::floor(x)) - 1;
 }
 
-std::vector<std::vector<int>> boundary_loops(const Mesh& m, const std::vector<int>& faces) {
-  std::map<std::pair<int, int>, int> half;
-  for (int f : faces)
-    for (int k = 0; k < 3; ++k) half[{m.F(f, k), m.F(f, (k + 1) % 3)}] = 1;
-  std::map<int, int> next;
-  for (const auto& [e, one] : half)
-    if (!half.count({e.second, e.first})) next[e.first] = e.second;
-  std::vector<std::vector<int>> loops;
-  std::map<int, bool> used;
-  for (const auto& [start, unused] : next) {
-    if (used[start]) continue;
-    std::vector<int> loop;
-    int v = start;
-    do {
-      used[v] = true;
-      loop.push_back(v);
-      v = next.at(v);
-    } while (v != start);
-    loops.push_back(loop);
-  }
-  return loops;
-}
-
-PartSide make_side(const Mesh& m, std::vector<int> faces, int open = 0) {
-  std::sort(faces.begin(), faces.end());
-  PartSide s;
-  s.faces = faces;
-  s.core_faces = faces;
-  int k = 0;
-  for (auto& loop : boundary_loops(m, faces)) {
-    PartBoundary b;
-    b.vertices = loop;
-    b.open = (k++ == open);
-    s.boundaries.push_back(b);
-  }
-  return s;
-}
 
 // Faces whose centroid has coordinate (centroid - origin).axis on the given side of +-band.
 std::vector<int> half_faces(const Mesh& m, const Eigen::Vector3d& origin,

@@ -3,8 +3,10 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/mesh.h"
+#include "common/parts.h"
 
 namespace xparam::testing {
 
@@ -26,5 +28,10 @@ Mesh unit_cube();
 /// given radius, each vertex's radius then scaled by 1 + bumps * u, u uniform in [-1, 1]
 /// (seeded; so that exact distance ties are rare); outward.
 Mesh icosphere(int level, double radius = 1.0, double bumps = 0.0, uint64_t seed = 1);
+/// Boundary loops of a face subset of m, each in the order of the subset's boundary half-edges
+/// (subset on the left), starting at its smallest vertex; loops ordered by that vertex.
+std::vector<std::vector<int>> boundary_loops(const Mesh& m, const std::vector<int>& faces);
+/// A part side from a face subset: its boundary loops, loop `open` open, the others closed.
+PartSide make_side(const Mesh& m, std::vector<int> faces, int open = 0);
 
 }  // namespace xparam::testing
