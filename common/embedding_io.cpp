@@ -59,7 +59,7 @@ Eigen::MatrixXi rows_from_json_i(const json& j, int cols, const std::string& pat
     for (int k = 0; k < cols; ++k) {
       if (!r[static_cast<size_t>(k)].is_number_integer())
         throw InvalidInputError(path, what + "[" + std::to_string(i) + "] is not an integer");
-      M(static_cast<Eigen::Index>(i), k) = r[static_cast<size_t>(k)].get<int>();
+      M(static_cast<Eigen::Index>(i), k) = json_int(r[static_cast<size_t>(k)]);
     }
   }
   return M;
@@ -83,16 +83,16 @@ json stats_to_json(const EmbedSideStats& s) {
 
 EmbedSideStats stats_from_json(const json& j) {
   EmbedSideStats s;
-  s.vertices = j.value("vertices", 0);
-  s.faces = j.value("faces", 0);
-  s.temporary_vertices = j.value("temporary_vertices", 0);
-  s.circle_vertices = j.value("circle_vertices", 0);
-  s.flipped = j.value("flipped", 0);
-  s.degenerate = j.value("degenerate", 0);
-  s.floored_weights = j.value("floored_weights", 0);
+  s.vertices = json_int_value(j, "vertices", 0);
+  s.faces = json_int_value(j, "faces", 0);
+  s.temporary_vertices = json_int_value(j, "temporary_vertices", 0);
+  s.circle_vertices = json_int_value(j, "circle_vertices", 0);
+  s.flipped = json_int_value(j, "flipped", 0);
+  s.degenerate = json_int_value(j, "degenerate", 0);
+  s.floored_weights = json_int_value(j, "floored_weights", 0);
   s.l2_stretch_initial = j.value("l2_stretch_initial", 0.0);
   s.l2_stretch_final = j.value("l2_stretch_final", 0.0);
-  s.iterations = j.value("iterations", 0);
+  s.iterations = json_int_value(j, "iterations", 0);
   s.stop_reason = j.value("stop_reason", "");
   return s;
 }
@@ -108,12 +108,12 @@ EmbeddedSide side_from_json(const json& j, const std::string& path, const std::s
                             int global_vertices, int global_faces) {
   EmbeddedSide s;
   if (!j.is_object()) throw InvalidInputError(path, where + " must be an object");
-  s.vertices = require_array(j, path, "vertices").get<std::vector<int>>();
-  s.temporary_loop = require_array(j, path, "temporary_loop").get<std::vector<int>>();
+  s.vertices = json_ints(require_array(j, path, "vertices"));
+  s.temporary_loop = json_ints(require_array(j, path, "temporary_loop"));
   s.faces = rows_from_json_i(require_field(j, path, "faces"), 3, path, where + ".faces");
-  s.global_faces = require_array(j, path, "global_faces").get<std::vector<int>>();
+  s.global_faces = json_ints(require_array(j, path, "global_faces"));
   s.uv = rows_from_json_d(require_field(j, path, "uv"), 2, path, where + ".uv");
-  s.circle = require_array(j, path, "circle").get<std::vector<int>>();
+  s.circle = json_ints(require_array(j, path, "circle"));
   if (j.contains("stats")) s.stats = stats_from_json(j.at("stats"));
   const int n = static_cast<int>(s.vertices.size());
   auto bad = [&](const std::string& what) { throw InvalidInputError(path, where + ": " + what); };
@@ -160,16 +160,16 @@ Embedding embedding_from_json(const json& doc, const std::string& path) {
     Embedding e;
     const json& sm = require_field(doc, path, "source_mesh");
     const json& tm = require_field(doc, path, "target_mesh");
-    e.source_vertices = sm.at("vertices").get<int>();
-    e.source_faces = sm.at("faces").get<int>();
-    e.target_vertices = tm.at("vertices").get<int>();
-    e.target_faces = tm.at("faces").get<int>();
+    e.source_vertices = json_int(sm.at("vertices"));
+    e.source_faces = json_int(sm.at("faces"));
+    e.target_vertices = json_int(tm.at("vertices"));
+    e.target_faces = json_int(tm.at("faces"));
     const json& parts = require_array(doc, path, "parts");
     if (parts.empty()) throw InvalidInputError(path, "has no parts");
     for (size_t i = 0; i < parts.size(); ++i) {
       const json& pj = parts[i];
       EmbeddedPart p;
-      p.id = pj.at("id").get<int>();
+      p.id = json_int(pj.at("id"));
       if (p.id != static_cast<int>(i))
         throw InvalidInputError(path, "parts[" + std::to_string(i) + "] has id " +
                                           std::to_string(p.id) + " (ids must be 0..n-1 in order)");

@@ -1,6 +1,9 @@
 #include "common/json_io.h"
 
-#include <regex>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
 #include <sstream>
 
 #include "common/atomic_write.h"
@@ -68,6 +71,17 @@ void emit(const json& j, int indent, std::string& out) {
   }
 }
 
+// At most `max` characters of `s` for a one-line message, anything but printable ASCII as '?'.
+std::string printable(const std::string& s, size_t max) {
+  std::string out;
+  for (size_t i = 0; i < s.size() && i < max; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    out += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  if (s.size() > max) out += "...";
+  return out;
+}
+
 }  // namespace
 
 const char* xparam_version() { return XPARAM_VERSION; }
@@ -85,6 +99,13 @@ json parse_json_document(const std::string& text, const std::string& path, const
   } catch (const json::parse_error& e) {
     throw InvalidInputError(path, "not valid JSON (byte " + std::to_string(e.byte) +
                                       "): truncated or malformed");
+  } catch (const json::exception& e) {
+    // E.g. out_of_range.406: a number too large for a double ("1e400"). The message quotes
+    // the literal; keep it on one line whatever it holds.
+    std::string what = e.what();
+    for (char& c : what)
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+    throw InvalidInputError(path, "not valid JSON: " + what.substr(0, 200));
   }
   if (!doc.is_object()) throw InvalidInputError(path, "expected a JSON object at top level");
   auto it = doc.find("schema");
@@ -92,23 +113,35 @@ json parse_json_document(const std::string& text, const std::string& path, const
     throw InvalidInputError(path, "missing \"schema\" field (expected \"" +
                                       schema_tag(kind, max_major) + "\")");
   const std::string tag = it->get<std::string>();
-  static const std::regex re(R"(xparam\.([a-z_]+)/([0-9]+))");
-  std::smatch m;
-  if (!std::regex_match(tag, m, re))
-    throw InvalidInputError(path, "unrecognised schema tag \"" + tag + "\"");
-  if (m[1].str() != kind)
-    throw InvalidInputError(path, "is a \"" + m[1].str() + "\" document, expected \"" + kind +
-                                      "\" (schema " + schema_tag(kind, max_major) + ")");
+  // "xparam.<kind>/<major>", kind [a-z_]+, major [0-9]+ (parsed by hand: std::regex recurses
+  // once per character and overflows the stack on a long tag).
+  const std::string shown = printable(tag, 60);
+  const std::string prefix = "xparam.";
+  const size_t slash = tag.find('/');
+  const bool well_formed = tag.compare(0, prefix.size(), prefix) == 0 &&
+                           slash != std::string::npos && slash > prefix.size() &&
+                           slash + 1 < tag.size() &&
+                           std::all_of(tag.begin() + static_cast<long>(prefix.size()),
+                                       tag.begin() + static_cast<long>(slash),
+                                       [](char c) { return (c >= 'a' && c <= 'z') || c == '_'; }) &&
+                           std::all_of(tag.begin() + static_cast<long>(slash) + 1, tag.end(),
+                                       [](char c) { return c >= '0' && c <= '9'; });
+  if (!well_formed) throw InvalidInputError(path, "unrecognised schema tag \"" + shown + "\"");
+  const std::string tag_kind = tag.substr(prefix.size(), slash - prefix.size());
+  const std::string digits = tag.substr(slash + 1);
+  if (tag_kind != kind)
+    throw InvalidInputError(path, "is a \"" + printable(tag_kind, 40) + "\" document, expected \"" +
+                                      kind + "\" (schema " + schema_tag(kind, max_major) + ")");
   long major = 0;
   try {
-    major = std::stol(m[2].str());
+    major = std::stol(digits);
   } catch (...) {
-    throw InvalidInputError(path, "schema version out of range in \"" + tag + "\"");
+    throw InvalidInputError(path, "schema version out of range in \"" + shown + "\"");
   }
   if (major > max_major)
-    throw InvalidInputError(path, "schema " + tag + " is newer than this build supports (" +
+    throw InvalidInputError(path, "schema " + shown + " is newer than this build supports (" +
                                       schema_tag(kind, max_major) + "); upgrade xparam");
-  if (major < 1) throw InvalidInputError(path, "schema version must be >= 1 in \"" + tag + "\"");
+  if (major < 1) throw InvalidInputError(path, "schema version must be >= 1 in \"" + shown + "\"");
   return doc;
 }
 
@@ -181,6 +214,40 @@ const json& require_array(const json& doc, const std::string& doc_path, const st
   const json& j = require_field(doc, doc_path, field);
   if (!j.is_array()) throw InvalidInputError(doc_path, "field \"" + field + "\" must be an array");
   return j;
+}
+
+int json_int(const json& j) {
+  constexpr int kMin = std::numeric_limits<int>::min(), kMax = std::numeric_limits<int>::max();
+  if (j.is_number_unsigned()) {
+    const uint64_t u = j.get<uint64_t>();
+    if (u <= static_cast<uint64_t>(kMax)) return static_cast<int>(u);
+  } else if (j.is_number_integer()) {
+    const int64_t v = j.get<int64_t>();
+    if (v >= kMin && v <= kMax) return static_cast<int>(v);
+  } else if (j.is_number_float()) {
+    const double d = j.get<double>();
+    if (d == std::floor(d) && d >= kMin && d <= kMax) return static_cast<int>(d);
+  } else {
+    throw JsonValueError(std::string("expected an integer, got ") + j.type_name());
+  }
+  throw JsonValueError("expected an integer in int range, got " + j.dump().substr(0, 40));
+}
+
+std::vector<int> json_ints(const json& j) {
+  if (!j.is_array())
+    throw JsonValueError(std::string("expected an array of integers, got ") + j.type_name());
+  std::vector<int> out;
+  out.reserve(j.size());
+  for (const auto& e : j) out.push_back(json_int(e));
+  return out;
+}
+
+int json_int_value(const json& obj, const char* key, int fallback) {
+  if (!obj.is_object())
+    throw JsonValueError(std::string("expected an object with \"") + key + "\", got " +
+                         obj.type_name());
+  const auto it = obj.find(key);
+  return it == obj.end() ? fallback : json_int(*it);
 }
 
 }  // namespace xparam

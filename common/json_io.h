@@ -72,6 +72,22 @@ void require_made_from(const json& doc, const std::string& doc_path, const std::
 const json& require_field(const json& doc, const std::string& doc_path, const std::string& field);
 const json& require_array(const json& doc, const std::string& doc_path, const std::string& field);
 
+/// A value that cannot be read as the type asked for (see json_int). It is a
+/// nlohmann::json::exception, so parse_fields reports it like nlohmann's own type errors.
+class JsonValueError : public nlohmann::json::exception {
+ public:
+  explicit JsonValueError(const std::string& what) : nlohmann::json::exception(0, what.c_str()) {}
+};
+
+/// `j` as an int: an integer in int range, or a floating-point number with such an integral
+/// value (3.0). Throws JsonValueError otherwise. Use instead of j.get<int>(), which converts
+/// 1e300 or 4294967296 without a word (undefined behaviour for out-of-range floats).
+int json_int(const json& j);
+/// An array of such ints (instead of j.get<std::vector<int>>()).
+std::vector<int> json_ints(const json& j);
+/// obj.value(key, fallback) for an int field: `fallback` when obj has no `key`.
+int json_int_value(const json& obj, const char* key, int fallback);
+
 /// Runs `parse` (which reads fields of a document from `path`) and turns nlohmann's type and
 /// range errors into InvalidInputError(path, "malformed content: ..."), so that a wrong field
 /// type is reported like any other bad input (exit 3). Use around every *_from_json call.

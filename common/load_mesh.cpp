@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <map>
 #include <numeric>
 #include <queue>
@@ -162,26 +161,30 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
     std::vector<std::vector<int>> vf(static_cast<size_t>(nv));
     for (int f = 0; f < static_cast<int>(tris.size()); ++f)
       for (int v : tris[static_cast<size_t>(f)]) vf[static_cast<size_t>(v)].push_back(f);
+    std::vector<std::pair<int, int>> others;
     for (int v = 0; v < nv; ++v) {
       const auto& fs = vf[static_cast<size_t>(v)];
-      // Union faces that share an edge through v.
+      // Union faces that share an edge through v, i.e. another common vertex besides v
+      // (faces are distinct and non-degenerate by now): linear in the degree of v, so a vertex
+      // in thousands of faces does not cost millions of comparisons.
       std::vector<int> parent(fs.size());
       std::iota(parent.begin(), parent.end(), 0);
-      std::function<int(int)> find = [&](int x) {
-        return parent[static_cast<size_t>(x)] == x ? x
-                                                   : parent[static_cast<size_t>(x)] =
-                                                         find(parent[static_cast<size_t>(x)]);
-      };
-      for (size_t i = 0; i < fs.size(); ++i)
-        for (size_t j = i + 1; j < fs.size(); ++j) {
-          const Tri& a = tris[static_cast<size_t>(fs[i])];
-          const Tri& b = tris[static_cast<size_t>(fs[j])];
-          int shared = 0;
-          for (int x : a)
-            for (int y : b)
-              if (x == y) ++shared;
-          if (shared == 2) parent[static_cast<size_t>(find(static_cast<int>(i)))] = find(static_cast<int>(j));
+      auto find = [&](int x) {
+        while (parent[static_cast<size_t>(x)] != x) {
+          parent[static_cast<size_t>(x)] =
+              parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+          x = parent[static_cast<size_t>(x)];
         }
+        return x;
+      };
+      others.clear();  // (other vertex, local face index), sorted: equal neighbours adjacent
+      for (size_t i = 0; i < fs.size(); ++i)
+        for (int x : tris[static_cast<size_t>(fs[i])])
+          if (x != v) others.emplace_back(x, static_cast<int>(i));
+      std::sort(others.begin(), others.end());
+      for (size_t k = 1; k < others.size(); ++k)
+        if (others[k].first == others[k - 1].first)
+          parent[static_cast<size_t>(find(others[k].second))] = find(others[k - 1].second);
       int roots = 0;
       for (size_t i = 0; i < fs.size(); ++i)
         if (find(static_cast<int>(i)) == static_cast<int>(i)) ++roots;

@@ -4,12 +4,14 @@
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 #include "common/atomic_write.h"
@@ -117,45 +119,17 @@ class SoupImporter : public BaseImporter {
   size_t colored_ = 0;  // vertices that got a colour
 };
 
-// Counts the elements the header of an OFF/PLY file announces, to detect truncation
-// (OpenMesh's readers stop silently at EOF).
-bool announced_counts(const std::string& path, const std::string& ext, long& nv, long& nf) {
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  if (ext == "off") {
-    std::string header;
-    while (std::getline(in, line)) {
-      auto p = line.find('#');
-      if (p != std::string::npos) line = line.substr(0, p);
-      std::istringstream ls(line);
-      std::string tok;
-      while (ls >> tok) header += tok + " ";
-      std::istringstream hs(header);
-      std::string magic;
-      hs >> magic;
-      if (magic.size() < 3 || magic.substr(magic.size() - 3) != "OFF") return false;
-      if (hs >> nv >> nf) return true;
-    }
-    return false;
+// A token or header word quoted for a one-line message: at most 20 characters, anything but
+// printable ASCII shown as '?' (file contents must not break the message over lines).
+std::string quote(const std::string& s) {
+  std::string q = "\"";
+  for (size_t i = 0; i < s.size() && i < 20; ++i) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    q += (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
   }
-  if (ext == "ply") {
-    nv = nf = -1;
-    while (std::getline(in, line)) {
-      std::istringstream ls(line);
-      std::string a, b;
-      long n;
-      ls >> a;
-      if (a == "element" && (ls >> b >> n)) {
-        if (b == "vertex") nv = n;
-        if (b == "face") nf = n;
-      }
-      if (a == "end_header") break;
-    }
-    return nv >= 0 && nf >= 0;
-  }
-  return false;
+  if (s.size() > 20) q += "...";
+  return q + "\"";
 }
-
 
 // Parses one number token; accepts nan/inf so that validation can name them.
 bool parse_double(const std::string& tok, double& out) {
@@ -168,8 +142,15 @@ bool parse_double(const std::string& tok, double& out) {
 bool parse_int(const std::string& tok, long& out) {
   if (tok.empty()) return false;
   char* end = nullptr;
+  errno = 0;
   out = std::strtol(tok.c_str(), &end, 10);
-  return end && *end == '\0';
+  return end && *end == '\0' && errno != ERANGE;
+}
+
+// A vertex index as read (long) fits an int; the range against the vertex count is checked by
+// validate_and_repair.
+bool fits_int(long v) {
+  return v >= std::numeric_limits<int>::min() && v <= std::numeric_limits<int>::max();
 }
 
 // Tokenizer over a text file that skips '#' comments and tracks line numbers.
@@ -210,16 +191,33 @@ RawMesh read_off(const std::string& path, const std::string& text) {
   const bool color = tok == "COFF" || tok == "CNOFF", normal = tok == "NOFF" || tok == "CNOFF";
   if (tok != "OFF" && !color && !normal) {
     if (tok.size() >= 3 && tok.substr(tok.size() - 3) == "OFF")
-      throw InvalidInputError(path, "OFF variant \"" + tok + "\" is not supported");
-    throw InvalidInputError(path, "not an OFF file (first token \"" + tok.substr(0, 20) + "\")");
+      throw InvalidInputError(path, "OFF variant " + quote(tok) + " is not supported");
+    throw InvalidInputError(path, "not an OFF file (first token " + quote(tok) + ")");
   }
   long nv = 0, nf = 0, ne = 0;
   std::string a, b, c;
   if (!t.next(a) || !t.next(b) || !t.next(c) || !parse_int(a, nv) || !parse_int(b, nf) ||
       !parse_int(c, ne) || nv < 0 || nf < 0)
     throw InvalidInputError(path, "malformed OFF header (expected vertex, face and edge counts)");
+  // Every count is checked against what the file can hold before anything is reserved: a vertex
+  // takes at least 6 bytes of text ("0 0 0\n"), a face at least 2 ("0\n"). Valid files always
+  // pass (they also hold the header).
+  const unsigned long size = text.size(), unv = static_cast<unsigned long>(nv),
+                      unf = static_cast<unsigned long>(nf);
+  if (unv > size / 6 || nv > std::numeric_limits<int>::max())
+    throw InvalidInputError(path, "header announces " + std::to_string(nv) +
+                                      " vertices but the file is only " + std::to_string(size) +
+                                      " bytes (a vertex takes at least 6)");
+  if (unf > size / 2 || nf > std::numeric_limits<int>::max())
+    throw InvalidInputError(path, "header announces " + std::to_string(nf) +
+                                      " faces but the file is only " + std::to_string(size) +
+                                      " bytes (a face takes at least 2)");
+  if (6 * unv + 2 * unf > size)
+    throw InvalidInputError(path, "header announces " + std::to_string(nv) + " vertices and " +
+                                      std::to_string(nf) + " faces but the file is only " +
+                                      std::to_string(size) + " bytes");
   RawMesh raw;
-  raw.points.reserve(static_cast<size_t>(nv));
+  raw.points.reserve(unv);
   bool colors_ok = color, decimal_colors = false;
   for (long i = 0; i < nv; ++i) {
     double xyz[3];
@@ -229,8 +227,8 @@ RawMesh read_off(const std::string& path, const std::string& text) {
                                           " vertices and " + std::to_string(nf) +
                                           " faces, file ends in vertex " + std::to_string(i));
       if (!parse_double(tok, xyz[k]))
-        throw InvalidInputError(path, "line " + std::to_string(t.line()) + ": bad coordinate \"" +
-                                          tok.substr(0, 20) + "\"");
+        throw InvalidInputError(
+            path, "line " + std::to_string(t.line()) + ": bad coordinate " + quote(tok));
     }
     if (color && colors_ok) {  // [normal] then colour follow on the same line (CNOFF, COFF)
       std::string skip;
@@ -252,24 +250,24 @@ RawMesh read_off(const std::string& path, const std::string& text) {
     for (auto& c : raw.colors)
       for (int k = 0; k < 3; ++k) c[k] = std::clamp(decimal_colors ? c[k] : c[k] / 255.0, 0.0, 1.0);
   }
-  raw.faces.reserve(static_cast<size_t>(nf));
+  raw.faces.reserve(unf);
   for (long f = 0; f < nf; ++f) {
     long n = 0;
     if (!t.next(tok))
       throw InvalidInputError(path, "truncated: header announces " + std::to_string(nf) +
                                         " faces, file ends after " + std::to_string(f));
     if (!parse_int(tok, n) || n < 0 || n > 1000)
-      throw InvalidInputError(path, "line " + std::to_string(t.line()) + ": bad face size \"" +
-                                        tok.substr(0, 20) + "\"");
+      throw InvalidInputError(path,
+                              "line " + std::to_string(t.line()) + ": bad face size " + quote(tok));
     std::vector<int> face;
     const int line = t.line();
     for (long k = 0; k < n; ++k) {
       long v = 0;
       if (!t.next(tok))
         throw InvalidInputError(path, "truncated: file ends inside face " + std::to_string(f));
-      if (!parse_int(tok, v))
-        throw InvalidInputError(path, "line " + std::to_string(t.line()) + ": bad vertex index \"" +
-                                          tok.substr(0, 20) + "\"");
+      if (!parse_int(tok, v) || !fits_int(v))
+        throw InvalidInputError(
+            path, "line " + std::to_string(t.line()) + ": bad vertex index " + quote(tok));
       face.push_back(static_cast<int>(v));
     }
     (void)line;
@@ -305,14 +303,421 @@ RawMesh read_obj(const std::string& path, const std::string& text) {
       while (ls >> tok) {
         long v = 0;
         std::string head = tok.substr(0, tok.find('/'));
-        if (!parse_int(head, v) || v == 0)
-          throw InvalidInputError(path, "line " + std::to_string(lineno) + ": bad face index \"" +
-                                            tok.substr(0, 20) + "\"");
+        if (!parse_int(head, v) || v == 0 || !fits_int(v))
+          throw InvalidInputError(
+              path, "line " + std::to_string(lineno) + ": bad face index " + quote(tok));
         // 1-based; negative indices count back from the latest vertex.
+        // (An index before the first vertex stays negative; validation names it.)
         long idx = v > 0 ? v - 1 : static_cast<long>(raw.points.size()) + v;
+        if (!fits_int(idx))
+          throw InvalidInputError(path, "line " + std::to_string(lineno) + ": face index " +
+                                            quote(tok) + " is out of range");
         face.push_back(static_cast<int>(idx));
       }
       raw.faces.push_back(std::move(face));
+    }
+  }
+  return raw;
+}
+
+// --- PLY ------------------------------------------------------------------------------------
+// Our own reader for what a triangle mesh needs (OpenMesh's crashes or loops forever on some
+// malformed headers): the header is validated completely (keywords, types, element counts
+// against the file size) before anything is allocated, and every read is bounds-checked.
+// Supported: ascii, binary_little_endian and binary_big_endian 1.0; any elements and
+// properties (unknown ones are skipped); vertex x y z [red green blue] and face
+// vertex_indices (or vertex_index) are used.
+
+enum class PlyType { kInt8, kUInt8, kInt16, kUInt16, kInt32, kUInt32, kFloat32, kFloat64 };
+
+bool ply_type_from_name(const std::string& s, PlyType& t) {
+  static const std::pair<const char*, PlyType> kNames[] = {
+      {"char", PlyType::kInt8},      {"int8", PlyType::kInt8},       {"uchar", PlyType::kUInt8},
+      {"uint8", PlyType::kUInt8},    {"short", PlyType::kInt16},     {"int16", PlyType::kInt16},
+      {"ushort", PlyType::kUInt16},  {"uint16", PlyType::kUInt16},   {"int", PlyType::kInt32},
+      {"int32", PlyType::kInt32},    {"uint", PlyType::kUInt32},     {"uint32", PlyType::kUInt32},
+      {"float", PlyType::kFloat32},  {"float32", PlyType::kFloat32}, {"double", PlyType::kFloat64},
+      {"float64", PlyType::kFloat64}};
+  for (const auto& [name, type] : kNames)
+    if (s == name) {
+      t = type;
+      return true;
+    }
+  return false;
+}
+
+size_t ply_type_size(PlyType t) {
+  switch (t) {
+    case PlyType::kInt8:
+    case PlyType::kUInt8:
+      return 1;
+    case PlyType::kInt16:
+    case PlyType::kUInt16:
+      return 2;
+    case PlyType::kInt32:
+    case PlyType::kUInt32:
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
+  }
+  return 8;
+}
+
+bool ply_type_is_integer(PlyType t) { return t != PlyType::kFloat32 && t != PlyType::kFloat64; }
+
+// The largest value of an integer type (list counts are checked against it).
+double ply_type_max(PlyType t) {
+  switch (t) {
+    case PlyType::kInt8:
+      return 127;
+    case PlyType::kUInt8:
+      return 255;
+    case PlyType::kInt16:
+      return 32767;
+    case PlyType::kUInt16:
+      return 65535;
+    case PlyType::kInt32:
+      return 2147483647.0;
+    case PlyType::kUInt32:
+      return 4294967295.0;
+    case PlyType::kFloat32:
+    case PlyType::kFloat64:
+      break;
+  }
+  return std::numeric_limits<double>::max();
+}
+
+struct PlyProperty {
+  std::string name;
+  bool list = false;
+  PlyType count_type = PlyType::kUInt8;  ///< lists only
+  PlyType type = PlyType::kFloat32;      ///< the value (lists: each item)
+};
+
+struct PlyElement {
+  std::string name;
+  uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+  int find(const std::string& prop) const {
+    for (size_t i = 0; i < properties.size(); ++i)
+      if (properties[i].name == prop) return static_cast<int>(i);
+    return -1;
+  }
+  /// "vertices", "faces" or "<name> elements", for messages.
+  std::string plural() const {
+    if (name == "vertex") return "vertices";
+    if (name == "face") return "faces";
+    return quote(name) + " elements";
+  }
+};
+
+enum class PlyFormat { kAscii, kBinaryLittleEndian, kBinaryBigEndian };
+
+struct PlyHeader {
+  PlyFormat format = PlyFormat::kAscii;
+  std::vector<PlyElement> elements;
+  size_t data_offset = 0;  ///< first byte after the end_header line
+};
+
+// A non-negative decimal integer, digits only.
+bool parse_count(const std::string& tok, uint64_t& out) {
+  if (tok.empty() || tok.size() > 19) return false;
+  out = 0;
+  for (char c : tok) {
+    if (c < '0' || c > '9') return false;
+    out = out * 10 + static_cast<uint64_t>(c - '0');
+  }
+  return true;
+}
+
+PlyHeader parse_ply_header(const std::string& path, const std::string& text) {
+  auto bad = [&](int line, const std::string& what) {
+    return InvalidInputError(path,
+                             "malformed PLY header: line " + std::to_string(line) + ": " + what);
+  };
+  PlyHeader h;
+  bool have_format = false, ended = false;
+  size_t pos = 0;
+  int line_no = 0;
+  while (pos < text.size() && !ended) {
+    const size_t eol = text.find('\n', pos);
+    const size_t len = (eol == std::string::npos ? text.size() : eol) - pos;
+    std::istringstream ls(text.substr(pos, len));
+    pos = eol == std::string::npos ? text.size() : eol + 1;
+    ++line_no;
+    std::string kw;
+    std::vector<std::string> w;
+    const bool blank = !(ls >> kw);
+    if (line_no == 1) {
+      std::string extra;
+      if (blank || kw != "ply" || (ls >> extra))
+        throw InvalidInputError(path,
+                                "could not parse as .ply: not a PLY file (the first line "
+                                "is not \"ply\")");
+      continue;
+    }
+    if (blank || kw == "comment" || kw == "obj_info") continue;
+    for (std::string x; ls >> x;) w.push_back(x);
+    if (kw == "end_header") {
+      ended = true;
+    } else if (kw == "format") {
+      if (have_format) throw bad(line_no, "a second format line");
+      if (w.size() != 2)
+        throw bad(line_no, "expected \"format ascii|binary_little_endian|binary_big_endian 1.0\"");
+      if (w[0] == "ascii")
+        h.format = PlyFormat::kAscii;
+      else if (w[0] == "binary_little_endian")
+        h.format = PlyFormat::kBinaryLittleEndian;
+      else if (w[0] == "binary_big_endian")
+        h.format = PlyFormat::kBinaryBigEndian;
+      else
+        throw bad(line_no, "unknown format " + quote(w[0]));
+      if (w[1] != "1.0" && w[1] != "1") throw bad(line_no, "unsupported version " + quote(w[1]));
+      have_format = true;
+    } else if (kw == "element") {
+      if (w.size() != 2) throw bad(line_no, "expected \"element <name> <count>\"");
+      PlyElement e;
+      e.name = w[0];
+      if (!parse_count(w[1], e.count))
+        throw bad(line_no, "element " + quote(w[0]) + " has count " + quote(w[1]) +
+                               ", not a non-negative integer");
+      for (const auto& other : h.elements)
+        if (other.name == e.name) throw bad(line_no, "element " + quote(e.name) + " twice");
+      h.elements.push_back(std::move(e));
+    } else if (kw == "property") {
+      if (h.elements.empty()) throw bad(line_no, "property before any element line");
+      PlyProperty p;
+      if (!w.empty() && w[0] == "list") {
+        if (w.size() != 4)
+          throw bad(line_no, "expected \"property list <count type> <type> <name>\"");
+        if (!ply_type_from_name(w[1], p.count_type) || !ply_type_is_integer(p.count_type))
+          throw bad(line_no, "list count type " + quote(w[1]) + " is not an integer type");
+        if (!ply_type_from_name(w[2], p.type))
+          throw bad(line_no, "unknown property type " + quote(w[2]));
+        p.list = true;
+        p.name = w[3];
+      } else {
+        if (w.size() != 2) throw bad(line_no, "expected \"property <type> <name>\"");
+        if (!ply_type_from_name(w[0], p.type))
+          throw bad(line_no, "unknown property type " + quote(w[0]));
+        p.name = w[1];
+      }
+      PlyElement& e = h.elements.back();
+      if (e.find(p.name) >= 0)
+        throw bad(line_no,
+                  "element " + quote(e.name) + " has property " + quote(p.name) + " twice");
+      e.properties.push_back(std::move(p));
+    } else {
+      throw bad(line_no, "unknown keyword " + quote(kw));
+    }
+  }
+  if (!ended)
+    throw InvalidInputError(path, "malformed PLY header: no end_header line (truncated?)");
+  if (!have_format) throw InvalidInputError(path, "malformed PLY header: no format line");
+  h.data_offset = pos;
+  return h;
+}
+
+// Sequential, bounds-checked access to the data after the header.
+class PlyData {
+ public:
+  enum Status { kOk, kEnd, kBadNumber };
+  PlyData(const std::string& text, size_t offset, PlyFormat format)
+      : text_(text), pos_(offset), format_(format) {}
+  size_t remaining() const { return text_.size() - pos_; }
+  /// Reads one value of type `t` as a double (exact for every integer type).
+  Status read(PlyType t, double& v, std::string& token) {
+    if (format_ == PlyFormat::kAscii) {
+      while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
+      if (pos_ == text_.size()) return kEnd;
+      const size_t start = pos_;
+      while (pos_ < text_.size() && !std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
+      token.assign(text_, start, pos_ - start);
+      return parse_double(token, v) ? kOk : kBadNumber;
+    }
+    const size_t n = ply_type_size(t);
+    if (remaining() < n) return kEnd;
+    unsigned char b[8];
+    std::memcpy(b, text_.data() + pos_, n);
+    pos_ += n;
+    const bool little_host = [] {
+      const uint16_t one = 1;
+      unsigned char c;
+      std::memcpy(&c, &one, 1);
+      return c == 1;
+    }();
+    if ((format_ == PlyFormat::kBinaryLittleEndian) != little_host) std::reverse(b, b + n);
+    switch (t) {
+      case PlyType::kInt8:
+        v = get<int8_t>(b);
+        break;
+      case PlyType::kUInt8:
+        v = get<uint8_t>(b);
+        break;
+      case PlyType::kInt16:
+        v = get<int16_t>(b);
+        break;
+      case PlyType::kUInt16:
+        v = get<uint16_t>(b);
+        break;
+      case PlyType::kInt32:
+        v = get<int32_t>(b);
+        break;
+      case PlyType::kUInt32:
+        v = get<uint32_t>(b);
+        break;
+      case PlyType::kFloat32:
+        v = static_cast<double>(get<float>(b));
+        break;
+      case PlyType::kFloat64:
+        v = get<double>(b);
+        break;
+    }
+    return kOk;
+  }
+
+ private:
+  template <typename T>
+  static double get(const unsigned char* b) {
+    T x;
+    std::memcpy(&x, b, sizeof x);
+    return static_cast<double>(x);
+  }
+  const std::string& text_;
+  size_t pos_;
+  PlyFormat format_;
+};
+
+RawMesh read_ply(const std::string& path, const std::string& text) {
+  const PlyHeader h = parse_ply_header(path, text);
+  const bool ascii = h.format == PlyFormat::kAscii;
+  const uint64_t data_bytes = text.size() - h.data_offset;
+
+  // What the file can hold: each element instance takes at least its scalar sizes and list
+  // counts (binary) or one number and a separator per property (ASCII; the last separator may
+  // be missing). Checked before anything is allocated.
+  uint64_t needed = 0;
+  for (const auto& e : h.elements) {
+    if (e.properties.empty() || e.count == 0) continue;  // takes no bytes
+    uint64_t per = 0;
+    for (const auto& p : e.properties)
+      per += ascii ? 2 : ply_type_size(p.list ? p.count_type : p.type);
+    const uint64_t room = data_bytes + (ascii ? 1 : 0);
+    if (e.count > room / per || needed + e.count * per > room)
+      throw InvalidInputError(path, "header announces " + std::to_string(e.count) + " " +
+                                        e.plural() + " but the file is only " +
+                                        std::to_string(text.size()) +
+                                        " bytes (truncated or "
+                                        "malformed; each needs at least " +
+                                        std::to_string(per) + " bytes)");
+    needed += e.count * per;
+  }
+
+  const PlyElement* vertex = nullptr;
+  const PlyElement* face = nullptr;
+  for (const auto& e : h.elements) {
+    if (e.name == "vertex") vertex = &e;
+    if (e.name == "face") face = &e;
+  }
+  if (!vertex || vertex->count == 0) throw InvalidInputError(path, "contains no vertices");
+  int xyz[3], rgb[3];
+  const char* kXyz[3] = {"x", "y", "z"};
+  for (int k = 0; k < 3; ++k) {
+    xyz[k] = vertex->find(kXyz[k]);
+    if (xyz[k] < 0 || vertex->properties[static_cast<size_t>(xyz[k])].list)
+      throw InvalidInputError(path,
+                              std::string("PLY vertex element has no scalar property ") + kXyz[k]);
+  }
+  bool colors = true;
+  const char* kRgb[3] = {"red", "green", "blue"};
+  for (int k = 0; k < 3; ++k) {
+    rgb[k] = vertex->find(kRgb[k]);
+    if (rgb[k] < 0) rgb[k] = vertex->find(std::string("diffuse_") + kRgb[k]);
+    if (rgb[k] < 0 || vertex->properties[static_cast<size_t>(rgb[k])].list) colors = false;
+  }
+  int indices = -1;
+  if (face) {
+    indices = face->find("vertex_indices");
+    if (indices < 0) indices = face->find("vertex_index");
+    if (indices < 0 || !face->properties[static_cast<size_t>(indices)].list)
+      throw InvalidInputError(path, "PLY face element has no vertex_indices list");
+  }
+  constexpr uint64_t kMaxCount = static_cast<uint64_t>(std::numeric_limits<int>::max());
+  if (vertex->count > kMaxCount || (face && face->count > kMaxCount))
+    throw InvalidInputError(
+        path, "more than " + std::to_string(kMaxCount) + " vertices or faces are not supported");
+
+  RawMesh raw;
+  raw.points.reserve(static_cast<size_t>(vertex->count));
+  if (colors) raw.colors.reserve(static_cast<size_t>(vertex->count));
+  if (face) raw.faces.reserve(static_cast<size_t>(face->count));
+  PlyData in(text, h.data_offset, h.format);
+  std::string token;
+  for (const auto& e : h.elements) {
+    const bool is_vertex = &e == vertex, is_face = &e == face;
+    for (uint64_t i = 0; i < e.count && !e.properties.empty(); ++i) {
+      auto value = [&](PlyType t) {
+        double v = 0;
+        switch (in.read(t, v, token)) {
+          case PlyData::kOk:
+            return v;
+          case PlyData::kEnd:
+            throw InvalidInputError(path, "truncated: header announces " + std::to_string(e.count) +
+                                              " " + e.plural() + ", data ends in number " +
+                                              std::to_string(i));
+          case PlyData::kBadNumber:
+            break;
+        }
+        throw InvalidInputError(path, "bad number " + quote(token) + " in " + e.plural() +
+                                          " (number " + std::to_string(i) + ")");
+      };
+      Eigen::Vector3d p = Eigen::Vector3d::Zero(), c = Eigen::Vector3d::Zero();
+      std::vector<int> f;
+      for (size_t k = 0; k < e.properties.size(); ++k) {
+        const PlyProperty& prop = e.properties[k];
+        if (!prop.list) {
+          const double v = value(prop.type);
+          if (!is_vertex) continue;
+          for (int a = 0; a < 3; ++a) {
+            if (xyz[a] == static_cast<int>(k)) p[a] = v;
+            if (colors && rgb[a] == static_cast<int>(k)) {
+              // Integer colours are 0..255, floating-point ones 0..1.
+              const double x = ply_type_is_integer(prop.type) ? v / 255.0 : v;
+              c[a] = std::isfinite(x) ? std::clamp(x, 0.0, 1.0) : 0.0;
+            }
+          }
+          continue;
+        }
+        const double n = value(prop.count_type);
+        // Binary counts are integers of their type; ASCII ones could be anything.
+        if (!(n >= 0) || n != std::floor(n) || n > ply_type_max(prop.count_type))
+          throw InvalidInputError(path, "bad list length " +
+                                            quote(ascii ? token : std::to_string(n)) + " in " +
+                                            e.plural() + " (number " + std::to_string(i) + ")");
+        const uint64_t len = static_cast<uint64_t>(n);
+        const uint64_t item = ascii ? 2 : ply_type_size(prop.type);
+        if (len > (in.remaining() + (ascii ? 1 : 0)) / item)
+          throw InvalidInputError(path, "truncated: a list of " + std::to_string(len) +
+                                            " values in " + e.plural() + " (number " +
+                                            std::to_string(i) + ") runs past the end of the file");
+        const bool keep = is_face && indices == static_cast<int>(k);
+        if (keep) f.reserve(static_cast<size_t>(len));
+        for (uint64_t j = 0; j < len; ++j) {
+          const double v = value(prop.type);
+          if (!keep) continue;
+          if (!(v == std::floor(v)) || v < std::numeric_limits<int>::min() ||
+              v > std::numeric_limits<int>::max())
+            throw InvalidInputError(path, "face " + std::to_string(i) + ": bad vertex index " +
+                                              (ascii ? quote(token) : std::to_string(v)));
+          f.push_back(static_cast<int>(v));
+        }
+      }
+      if (is_vertex) {
+        raw.points.push_back(p);
+        if (colors) raw.colors.push_back(c);
+      }
+      if (is_face) raw.faces.push_back(std::move(f));
     }
   }
   return raw;
@@ -346,18 +751,44 @@ RawMesh read_mesh_raw(const std::string& path) {
   if (ec || size == 0) throw InvalidInputError(path, "file is empty");
 
   RawMesh raw;
-  if (ext == "off" || ext == "obj") {
+  if (ext == "off" || ext == "obj" || ext == "ply") {
     const std::string text = read_file(path);
-    raw = ext == "off" ? read_off(path, text) : read_obj(path, text);
+    raw = ext == "off"   ? read_off(path, text)
+          : ext == "obj" ? read_obj(path, text)
+                         : read_ply(path, text);
     if (raw.points.empty()) throw InvalidInputError(path, "contains no vertices");
     if (raw.faces.empty()) throw InvalidInputError(path, "contains no faces");
     return raw;
   }
+  // STL through OpenMesh (ASCII and binary). OpenMesh takes a file for binary when its size is
+  // exactly 84 + 50 * (the triangle count in its header) and reads anything else as ASCII, so a
+  // truncated binary file would come out as "no vertices": say what is wrong instead.
+  {
+    std::ifstream in(path, std::ios::binary);
+    char head[84] = {};
+    in.read(head, sizeof head);
+    const size_t got = static_cast<size_t>(in.gcount());
+    size_t k = 0;
+    while (k < got && std::isspace(static_cast<unsigned char>(head[k]))) ++k;
+    std::string word(head + k, std::min<size_t>(5, got - k));
+    std::transform(word.begin(), word.end(), word.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    if (word != "solid") {  // binary
+      if (got < 84)
+        throw InvalidInputError(path, "not an STL file (" + std::to_string(size) +
+                                          " bytes: no \"solid\" line, too short for binary STL)");
+      uint32_t nt = 0;  // little endian
+      for (int b = 3; b >= 0; --b) nt = (nt << 8) | static_cast<unsigned char>(head[80 + b]);
+      const uint64_t want = 84 + 50 * static_cast<uint64_t>(nt);
+      if (want != size)
+        throw InvalidInputError(path, "binary STL header announces " + std::to_string(nt) +
+                                          " triangles (" + std::to_string(want) +
+                                          " bytes) but the file is " + std::to_string(size) +
+                                          " bytes (truncated or malformed)");
+    }
+  }
   SoupImporter importer(raw);
   OpenMesh::IO::Options opt;
-  // Without this request OpenMesh's PLY reader skips the colour properties. It delivers them
-  // as 8-bit values (float colours truncated to 1/255 steps).
-  if (ext == "ply") opt += OpenMesh::IO::Options::VertexColor;
   // OpenMesh's readers print diagnostics to std::cerr; silence them, we report ourselves.
   std::streambuf* old = std::cerr.rdbuf();
   std::ostringstream sink;
@@ -371,14 +802,6 @@ RawMesh read_mesh_raw(const std::string& path) {
   std::cerr.rdbuf(old);
   if (!ok) throw InvalidInputError(path, "could not parse as ." + ext + " (malformed or truncated)");
   importer.finish_colors();
-  long nv = 0, nf = 0;
-  if (announced_counts(path, ext, nv, nf)) {
-    if (static_cast<long>(raw.points.size()) < nv || static_cast<long>(raw.faces.size()) < nf)
-      throw InvalidInputError(path, "truncated: header announces " + std::to_string(nv) +
-                                        " vertices and " + std::to_string(nf) + " faces, read " +
-                                        std::to_string(raw.points.size()) + " and " +
-                                        std::to_string(raw.faces.size()));
-  }
   if (raw.points.empty()) throw InvalidInputError(path, "contains no vertices");
   if (raw.faces.empty()) throw InvalidInputError(path, "contains no faces");
   return raw;

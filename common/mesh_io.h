@@ -1,6 +1,8 @@
-// Reading and writing meshes. Reading goes through OpenMesh's readers (OFF, OBJ, PLY ASCII and
-// binary, STL) into a raw polygon soup so that nothing is dropped or re-ordered before
-// validation; writing is our own (deterministic, atomic).
+// Reading and writing meshes. Reading fills a raw polygon soup so that nothing is dropped or
+// re-ordered before validation: OFF, OBJ and PLY (ASCII, binary little/big endian) with our own
+// bounds-checked parsers (every count in a header is checked against the file size before
+// anything is allocated), STL through OpenMesh's reader. Writing is our own (deterministic,
+// atomic).
 #pragma once
 
 #include <Eigen/Dense>
@@ -23,7 +25,9 @@ struct RawMesh {
 };
 
 /// Reads any supported format (by extension: .off .obj .ply .stl, case-insensitive).
-/// Throws InvalidInputError(path, ...) for a missing, empty, unsupported or unparsable file.
+/// Throws InvalidInputError(path, ...) (a one-line message naming the file) for a missing,
+/// empty, unsupported, unparsable or truncated file, and for a header announcing more elements
+/// than the file can hold.
 RawMesh read_mesh_raw(const std::string& path);
 
 /// Optional per-element data for writing.

@@ -34,8 +34,8 @@ json stats_to_json(const PartMapStats& s) {
 
 PartMapStats stats_from_json(const json& j) {
   PartMapStats s;
-  s.iterations = j.value("iterations", 0);
-  s.best_iteration = j.value("best_iteration", 0);
+  s.iterations = json_int_value(j, "iterations", 0);
+  s.best_iteration = json_int_value(j, "best_iteration", 0);
   s.converged = j.value("converged", false);
   s.stop_reason = j.value("stop_reason", "");
   s.mapping_error_initial = j.value("mapping_error_initial", 0.0);
@@ -45,11 +45,11 @@ PartMapStats stats_from_json(const json& j) {
   s.energy_initial = j.value("energy_initial", 0.0);
   s.energy_final = j.value("energy_final", 0.0);
   s.max_displacement_last = j.value("max_displacement_last", 0.0);
-  s.flipped = j.value("flipped", 0);
-  s.degenerate = j.value("degenerate", 0);
-  s.floored_weights = j.value("floored_weights", 0);
-  s.outside_vertices = j.value("outside_vertices", 0);
-  s.temporary_images = j.value("temporary_images", 0);
+  s.flipped = json_int_value(j, "flipped", 0);
+  s.degenerate = json_int_value(j, "degenerate", 0);
+  s.floored_weights = json_int_value(j, "floored_weights", 0);
+  s.outside_vertices = json_int_value(j, "outside_vertices", 0);
+  s.temporary_images = json_int_value(j, "temporary_images", 0);
   s.target_relaxed = j.value("target_relaxed", false);
   s.target_mapping_error_initial = j.value("target_mapping_error_initial", 0.0);
   s.target_mapping_error_final = j.value("target_mapping_error_final", 0.0);
@@ -90,10 +90,10 @@ PartMapSet partmap_from_json(const json& doc, const std::string& path) {
     PartMapSet m;
     const json& sm = require_field(doc, path, "source_mesh");
     const json& tm = require_field(doc, path, "target_mesh");
-    m.source_vertices = sm.at("vertices").get<int>();
-    m.source_faces = sm.at("faces").get<int>();
-    m.target_vertices = tm.at("vertices").get<int>();
-    m.target_faces = tm.at("faces").get<int>();
+    m.source_vertices = json_int(sm.at("vertices"));
+    m.source_faces = json_int(sm.at("faces"));
+    m.target_vertices = json_int(tm.at("vertices"));
+    m.target_faces = json_int(tm.at("faces"));
     const json& parts = require_array(doc, path, "parts");
     if (parts.empty()) throw InvalidInputError(path, "has no parts");
     for (size_t k = 0; k < parts.size(); ++k) {
@@ -103,18 +103,18 @@ PartMapSet partmap_from_json(const json& doc, const std::string& path) {
         throw InvalidInputError(path, where + ": " + what);
       };
       PartMap p;
-      p.id = pj.at("id").get<int>();
+      p.id = json_int(pj.at("id"));
       if (p.id != static_cast<int>(k)) bad("id must be " + std::to_string(k));
-      p.vertices = require_array(pj, path, "vertices").get<std::vector<int>>();
+      p.vertices = json_ints(require_array(pj, path, "vertices"));
       const int n = static_cast<int>(p.vertices.size());
       p.uv = rows_from_json_d(require_field(pj, path, "uv"), 2, path, where + ".uv");
-      p.target_face = require_array(pj, path, "target_face").get<std::vector<int>>();
+      p.target_face = json_ints(require_array(pj, path, "target_face"));
       Eigen::MatrixXd bary =
           rows_from_json_d(require_field(pj, path, "bary"), 3, path, where + ".bary");
-      p.local_face = require_array(pj, path, "local_face").get<std::vector<int>>();
+      p.local_face = json_ints(require_array(pj, path, "local_face"));
       p.point = rows_from_json_d(require_field(pj, path, "point"), 3, path, where + ".point");
       p.outside = require_array(pj, path, "outside").get<std::vector<double>>();
-      p.target_vertices = require_array(pj, path, "target_vertices").get<std::vector<int>>();
+      p.target_vertices = json_ints(require_array(pj, path, "target_vertices"));
       p.target_faces = rows_from_json_i(require_field(pj, path, "target_faces"), 3, path,
                                         where + ".target_faces");
       p.target_uv =

@@ -29,9 +29,9 @@ void check_ids(const std::vector<int>& ids, int n, const std::string& path,
 PartSide side_from_json(const json& j, const std::string& path, const std::string& where, int nv,
                         int nf) {
   PartSide s;
-  s.nodes = require_array(j, path, "nodes").get<std::vector<int>>();
-  s.core_faces = require_array(j, path, "core_faces").get<std::vector<int>>();
-  s.faces = require_array(j, path, "faces").get<std::vector<int>>();
+  s.nodes = json_ints(require_array(j, path, "nodes"));
+  s.core_faces = json_ints(require_array(j, path, "core_faces"));
+  s.faces = json_ints(require_array(j, path, "faces"));
   check_ids(s.core_faces, nf, path, where + ".core_faces");
   check_ids(s.faces, nf, path, where + ".faces");
   if (s.faces.empty()) throw InvalidInputError(path, where + " has no faces");
@@ -41,11 +41,11 @@ PartSide side_from_json(const json& j, const std::string& path, const std::strin
   int open = 0;
   for (const auto& b : require_array(j, path, "boundaries")) {
     PartBoundary pb;
-    pb.vertices = require_array(b, path, "vertices").get<std::vector<int>>();
+    pb.vertices = json_ints(require_array(b, path, "vertices"));
     check_ids(pb.vertices, nv, path, where + ".boundaries.vertices");
     if (pb.vertices.size() < 3)
       throw InvalidInputError(path, where + " has a boundary loop with fewer than 3 vertices");
-    pb.cut = b.value("cut", -1);
+    pb.cut = json_int_value(b, "cut", -1);
     pb.open = b.value("open", false);
     open += pb.open ? 1 : 0;
     s.boundaries.push_back(std::move(pb));
@@ -95,31 +95,31 @@ Segmentation segmentation_from_json(const json& doc, const std::string& path) {
   Segmentation seg;
   const json& sm = require_field(doc, path, "source_mesh");
   const json& tm = require_field(doc, path, "target_mesh");
-  seg.source_vertices = sm.value("vertices", 0);
-  seg.source_faces = sm.value("faces", 0);
-  seg.target_vertices = tm.value("vertices", 0);
-  seg.target_faces = tm.value("faces", 0);
+  seg.source_vertices = json_int_value(sm, "vertices", 0);
+  seg.source_faces = json_int_value(sm, "faces", 0);
+  seg.target_vertices = json_int_value(tm, "vertices", 0);
+  seg.target_faces = json_int_value(tm, "faces", 0);
   const json& parts = require_array(doc, path, "parts");
   if (parts.empty()) throw InvalidInputError(path, "has no parts");
   for (size_t i = 0; i < parts.size(); ++i) {
     const json& pj = parts[i];
     Part p;
-    p.id = pj.value("id", -1);
+    p.id = json_int_value(pj, "id", -1);
     if (p.id != static_cast<int>(i))
       throw InvalidInputError(path, "parts[" + std::to_string(i) + "] has id " +
                                         std::to_string(p.id) + " (ids must be 0..n-1 in order)");
     const std::string where = "parts[" + std::to_string(i) + "]";
-    p.open_cut = pj.value("open_cut", -1);
+    p.open_cut = json_int_value(pj, "open_cut", -1);
     p.source = side_from_json(require_field(pj, path, "source"), path, where + ".source",
                               seg.source_vertices, seg.source_faces);
     p.target = side_from_json(require_field(pj, path, "target"), path, where + ".target",
                               seg.target_vertices, seg.target_faces);
     for (const auto& m : require_array(pj, path, "matching_points")) {
       MatchingPoint mp;
-      mp.source_vertex = m.value("source_vertex", -1);
-      mp.target_vertex = m.value("target_vertex", -1);
+      mp.source_vertex = json_int_value(m, "source_vertex", -1);
+      mp.target_vertex = json_int_value(m, "target_vertex", -1);
       mp.origin = m.value("origin", "auto");
-      mp.cut = m.value("cut", -1);
+      mp.cut = json_int_value(m, "cut", -1);
       if (mp.source_vertex < 0 || mp.source_vertex >= seg.source_vertices || mp.target_vertex < 0 ||
           mp.target_vertex >= seg.target_vertices)
         throw InvalidInputError(path, where + " has a matching point out of range");
@@ -129,20 +129,20 @@ Segmentation segmentation_from_json(const json& doc, const std::string& path) {
   }
   for (const auto& cj : require_array(doc, path, "cuts")) {
     SkeletonCut c;
-    c.id = cj.value("id", -1);
-    c.source_node = cj.value("source_node", -1);
-    c.target_node = cj.value("target_node", -1);
+    c.id = json_int_value(cj, "id", -1);
+    c.source_node = json_int_value(cj, "source_node", -1);
+    c.target_node = json_int_value(cj, "target_node", -1);
     if (cj.contains("source") && cj["source"].is_object()) {
-      c.source_branch = cj["source"].value("branch", -1);
+      c.source_branch = json_int_value(cj["source"], "branch", -1);
       c.source_t = cj["source"].value("t", 0.0);
     }
     if (cj.contains("target") && cj["target"].is_object()) {
-      c.target_branch = cj["target"].value("branch", -1);
+      c.target_branch = json_int_value(cj["target"], "branch", -1);
       c.target_t = cj["target"].value("t", 0.0);
     }
     const json& pr = require_array(cj, path, "parts");
     if (pr.size() != 2) throw InvalidInputError(path, "cut parts must be a pair");
-    c.parts = {pr[0].get<int>(), pr[1].get<int>()};
+    c.parts = {json_int(pr[0]), json_int(pr[1])};
     for (int x : c.parts)
       if (x < 0 || x >= static_cast<int>(seg.parts.size()))
         throw InvalidInputError(path, "cut " + std::to_string(c.id) + " names a part out of range");

@@ -207,27 +207,27 @@ json skeleton_to_json(const Skeleton& s) {
 Skeleton skeleton_from_json(const json& doc, const std::string& path) {
   Skeleton s;
   const json& mesh = require_field(doc, path, "mesh");
-  s.mesh_vertices = mesh.value("vertices", 0);
-  s.mesh_faces = mesh.value("faces", 0);
+  s.mesh_vertices = json_int_value(mesh, "vertices", 0);
+  s.mesh_faces = json_int_value(mesh, "faces", 0);
   const json& nodes = require_array(doc, path, "nodes");
   if (nodes.empty()) throw InvalidInputError(path, "skeleton has no nodes");
   const int nn = static_cast<int>(nodes.size());
   for (size_t i = 0; i < nodes.size(); ++i) {
     const json& n = nodes[i];
     SkeletonNode node;
-    node.id = n.value("id", -1);
+    node.id = json_int_value(n, "id", -1);
     if (node.id != static_cast<int>(i))
       throw InvalidInputError(path, "nodes[" + std::to_string(i) + "] has id " +
                                         std::to_string(node.id) + " (ids must be 0..n-1 in order)");
     node.position = vec3(require_field(n, path, "position"), path,
                          "nodes[" + std::to_string(i) + "].position");
     node.radius = n.value("radius", 0.0);
-    if (n.contains("vertices")) node.vertices = n["vertices"].get<std::vector<int>>();
+    if (n.contains("vertices")) node.vertices = json_ints(n["vertices"]);
     s.nodes.push_back(std::move(node));
   }
   for (const auto& e : require_array(doc, path, "edges")) {
     if (!e.is_array() || e.size() != 2) throw InvalidInputError(path, "edges must be [a, b] pairs");
-    int a = e[0].get<int>(), b = e[1].get<int>();
+    int a = json_int(e[0]), b = json_int(e[1]);
     if (a < 0 || b < 0 || a >= nn || b >= nn || a == b)
       throw InvalidInputError(path, "edge [" + std::to_string(a) + ", " + std::to_string(b) +
                                         "] has a node id out of range 0.." + std::to_string(nn - 1));
@@ -236,7 +236,7 @@ Skeleton skeleton_from_json(const json& doc, const std::string& path) {
   rebuild_skeleton_topology(s);
   s.D = require_field(doc, path, "D").get<double>();
   if (!(s.D > 0) && nn > 1) throw InvalidInputError(path, "D must be positive");
-  s.vertex_node = require_array(doc, path, "vertex_node").get<std::vector<int>>();
+  s.vertex_node = json_ints(require_array(doc, path, "vertex_node"));
   const size_t nv = s.vertex_node.size();
   if (s.mesh_vertices != static_cast<int>(nv))
     throw InvalidInputError(path, "vertex_node has " + std::to_string(nv) +
@@ -255,7 +255,7 @@ Skeleton skeleton_from_json(const json& doc, const std::string& path) {
   const int nb = static_cast<int>(s.branches.size());
   for (size_t i = 0; i < nv; ++i) {
     SkeletonCoordinate c;
-    c.branch = vb[i].get<int>();
+    c.branch = json_int(vb[i]);
     if (c.branch < 0 || c.branch >= nb)
       throw InvalidInputError(path, "vertex_branch[" + std::to_string(i) + "] out of range");
     c.t = vt[i].get<double>();

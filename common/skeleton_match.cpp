@@ -38,7 +38,7 @@ json unmatched_json(const std::vector<UnmatchedFeature>& v) {
 
 int get_int(const json& j, const std::string& path, const std::string& what) {
   if (!j.is_number_integer()) throw InvalidInputError(path, what + " must be an integer");
-  return j.get<int>();
+  return json_int(j);
 }
 
 double get_number(const json& j, const std::string& path, const std::string& what) {
@@ -143,8 +143,8 @@ std::vector<UnmatchedFeature> unmatched_from_json(const json& doc, const std::st
     UnmatchedFeature u;
     u.node = node_id(require_field(j, path, "node"), path, what + ".node", own, side, true);
     u.kind = j.value("kind", "");
-    u.nearest_matched_node = j.value("nearest_matched_node", -1);
-    u.nearest_pair_node = j.value("nearest_pair_node", -1);
+    u.nearest_matched_node = json_int_value(j, "nearest_matched_node", -1);
+    u.nearest_pair_node = json_int_value(j, "nearest_pair_node", -1);
     if (u.nearest_matched_node >= static_cast<int>(own.nodes.size()) ||
         u.nearest_pair_node >= static_cast<int>(own.nodes.size()))
       throw InvalidInputError(path, what + ": node id out of range");
@@ -215,7 +215,7 @@ SkeletonMatch skeleton_match_from_json(const json& doc, const std::string& path,
   for (const char* side : {"source", "target"}) {
     const Skeleton& s = std::string(side) == "source" ? source : target;
     if (doc.contains(side) && doc[side].is_object() && doc[side].contains("nodes")) {
-      int n = doc[side]["nodes"].is_number_integer() ? doc[side]["nodes"].get<int>() : -1;
+      int n = doc[side]["nodes"].is_number_integer() ? json_int(doc[side]["nodes"]) : -1;
       if (n != static_cast<int>(s.nodes.size()))
         throw InvalidInputError(path, std::string("was made for a ") + side + " skeleton with " +
                                           std::to_string(n) + " nodes, this one has " +

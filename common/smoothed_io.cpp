@@ -21,12 +21,12 @@ SmoothedPositions smoothed_from_json(const json& doc, const std::string& path) {
     SmoothedPositions s;
     const json& sm = require_field(doc, path, "source_mesh");
     const json& tm = require_field(doc, path, "target_mesh");
-    s.source_vertices = sm.at("vertices").get<int>();
-    s.source_faces = sm.at("faces").get<int>();
-    s.target_vertices = tm.at("vertices").get<int>();
-    s.target_faces = tm.at("faces").get<int>();
+    s.source_vertices = json_int(sm.at("vertices"));
+    s.source_faces = json_int(sm.at("faces"));
+    s.target_vertices = json_int(tm.at("vertices"));
+    s.target_faces = json_int(tm.at("faces"));
     const json& pos = require_array(doc, path, "position");
-    s.status = require_array(doc, path, "status").get<std::vector<int>>();
+    s.status = json_ints(require_array(doc, path, "status"));
     if (static_cast<int>(pos.size()) != s.source_vertices ||
         static_cast<int>(s.status.size()) != s.source_vertices)
       throw InvalidInputError(path, "position and status must have one entry per source vertex (" +

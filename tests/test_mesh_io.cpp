@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 
@@ -211,4 +213,134 @@ TEST(MeshValidation, SharedDataDefectsAreRepaired) {
   EXPECT_EQ(lm.report.genus, 0) << "cat0 genus after filling";
   std::string camel = xparam::testing::shared_data("sumner/camel_ref.obj");
   EXPECT_THROW(load_mesh(camel), InvalidInputError) << "sumner camel is non-manifold";
+}
+
+namespace {
+
+// The unit cube as a binary PLY in either byte order, with extra properties (normals, alpha, a
+// face colour), an extra element and double coordinates, written by hand.
+std::string cube_ply_binary(bool big_endian) {
+  const Mesh cube = unit_cube();
+  std::string s = std::string("ply\r\nformat ") +
+                  (big_endian ? "binary_big_endian" : "binary_little_endian") +
+                  " 1.0\r\ncomment by hand\r\nobj_info none\r\n"
+                  "element vertex 8\r\nproperty double x\r\nproperty double y\r\n"
+                  "property double z\r\nproperty float nx\r\nproperty uchar red\r\n"
+                  "property uchar green\r\nproperty uchar blue\r\nproperty uchar alpha\r\n"
+                  "element face 12\r\nproperty list uint8 int32 vertex_indices\r\n"
+                  "property uchar red\r\n"
+                  "element material 1\r\nproperty list ushort float values\r\n"
+                  "end_header\r\n";
+  auto put = [&](const void* p, size_t n) {
+    std::string b(static_cast<const char*>(p), n);
+    if (big_endian) std::reverse(b.begin(), b.end());
+    s += b;
+  };
+  for (int i = 0; i < 8; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      const double d = cube.V(i, k);
+      put(&d, 8);
+    }
+    const float nx = 0.5f;
+    put(&nx, 4);
+    const unsigned char rgba[4] = {255, 0, static_cast<unsigned char>(i * 10), 255};
+    s.append(reinterpret_cast<const char*>(rgba), 4);
+  }
+  for (int f = 0; f < 12; ++f) {
+    s += '\3';
+    for (int k = 0; k < 3; ++k) {
+      const int32_t v = cube.F(f, k);
+      put(&v, 4);
+    }
+    s += '\7';
+  }
+  const uint16_t n = 2;
+  put(&n, 2);
+  for (float x : {1.0f, 2.0f}) put(&x, 4);
+  return s;
+}
+
+}  // namespace
+
+TEST(MeshIo, PlyByteOrdersExtraPropertiesAndElements) {
+  const std::string d = temp_dir("meshply");
+  const Mesh cube = unit_cube();
+  for (bool big : {false, true}) {
+    const std::string path = write_text(d, big ? "be.ply" : "le.ply", cube_ply_binary(big));
+    const RawMesh raw = read_mesh_raw(path);
+    ASSERT_EQ(raw.points.size(), 8u) << path;
+    ASSERT_EQ(raw.faces.size(), 12u) << path;
+    for (int i = 0; i < 8; ++i)
+      EXPECT_TRUE(raw.points[static_cast<size_t>(i)].isApprox(cube.V.row(i).transpose()))
+          << path << ": vertex " << i;
+    for (int f = 0; f < 12; ++f)
+      EXPECT_EQ(raw.faces[static_cast<size_t>(f)],
+                (std::vector<int>{cube.F(f, 0), cube.F(f, 1), cube.F(f, 2)}))
+          << path << ": face " << f;
+    ASSERT_EQ(raw.colors.size(), 8u) << path << ": uchar colours";
+    EXPECT_TRUE(raw.colors[3].isApprox(Eigen::Vector3d(1, 0, 30 / 255.0))) << path;
+    EXPECT_NEAR(signed_volume(load_mesh(path).mesh), 1.0, 1e-9) << path;
+  }
+  // ASCII with CRLF line ends, tabs, a vertex_index list and a trailing newline missing.
+  const std::string ascii = write_text(
+      d, "crlf.ply",
+      "ply\r\nformat ascii 1.0\r\nelement vertex 4\r\nproperty float x\r\nproperty float y\r\n"
+      "property float z\r\nelement face 4\r\nproperty list uchar int vertex_index\r\n"
+      "end_header\r\n0 0 0\r\n1\t0 0\r\n0 1 0\r\n0 0 1\r\n3 0 2 1\r\n3 0 1 3\r\n3 0 3 2\r\n3 1 2 "
+      "3");
+  EXPECT_EQ(load_mesh(ascii).mesh.num_faces(), 4) << "CRLF ASCII PLY";
+}
+
+TEST(MeshValidation, MalformedPlyIsRefusedCleanly) {
+  const std::string d = temp_dir("meshplybad");
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  expect_invalid(write_text(d, "magic.ply", "PLY\n" + head.substr(4) + body), "not a PLY file");
+  expect_invalid(write_text(d, "noend.ply", head.substr(0, head.size() - 11)), "end_header");
+  std::string big = head;
+  big.replace(big.find("vertex 3"), 8, "vertex 4294967295");
+  expect_invalid(write_text(d, "count.ply", big + body), "announces 4294967295 vertices");
+  std::string nan_count = head;
+  nan_count.replace(nan_count.find("face 1"), 6, "face x");
+  expect_invalid(write_text(d, "nancount.ply", nan_count + body), "not a non-negative integer");
+  std::string type = head;
+  type.replace(type.find("float y"), 7, "float7 y");
+  expect_invalid(write_text(d, "type.ply", type + body), "unknown property type");
+  std::string order = head;
+  order.replace(order.find("element vertex 3\n"), 17, "");
+  expect_invalid(write_text(d, "order.ply", order + body), "property before any element");
+  expect_invalid(write_text(d, "trunc.ply", head + "0 0 0\n1 0 0\n0 1 0\n3 0 1"), "truncated");
+  expect_invalid(write_text(d, "list.ply", head + "0 0 0\n1 0 0\n0 1 0\n1e300 0 1 2\n"),
+                 "bad list length");
+  expect_invalid(write_text(d, "index.ply", head + "0 0 0\n1 0 0\n0 1 0\n3 0 1 4294967296\n"),
+                 "bad vertex index");
+  expect_invalid(write_text(d, "number.ply", head + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n"),
+                 "bad number");
+  std::string bin = cube_ply_binary(false);
+  expect_invalid(write_text(d, "bintrunc.ply", bin.substr(0, bin.size() - 20)), "truncated");
+  std::string noxyz = head;
+  noxyz.replace(noxyz.find("float z"), 7, "float w");
+  expect_invalid(write_text(d, "noz.ply", noxyz + body), "no scalar property z");
+}
+
+TEST(MeshValidation, HeaderCountsAreCheckedAgainstTheFileSize) {
+  const std::string d = temp_dir("meshcount");
+  expect_invalid(write_text(d, "v.off", "OFF\n4294967295 1 0\n0 0 0\n"),
+                 "announces 4294967295 vertices but the file is only 25 bytes");
+  expect_invalid(write_text(d, "f.off", "OFF\n3 4294967295 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+                 "announces 4294967295 faces");
+  expect_invalid(write_text(d, "i.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 4294967296\n"),
+                 "bad vertex index");
+  expect_invalid(write_text(d, "i.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4294967297\n"),
+                 "bad face index");
+}
+
+TEST(MeshValidation, TruncatedBinaryStlIsNamed) {
+  const std::string d = temp_dir("meshstl");
+  std::string stl(80, ' ');
+  stl += std::string("\x02\x00\x00\x00", 4) + std::string(50, '\0');  // announces 2, holds 1
+  expect_invalid(write_text(d, "short.stl", stl), "announces 2 triangles");
+  expect_invalid(write_text(d, "tiny.stl", "abc"), "not an STL file");
 }

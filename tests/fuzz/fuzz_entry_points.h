@@ -5,10 +5,10 @@
 // run_fuzz_target(name, data, size) feeds one input to one reader the way the stages do
 // (read_json_document / parse_json_document + parse_fields around every *_from_json, and
 // load_mesh with the default options). It returns normally on success and on
-// InvalidInputError (the documented reaction to bad input); every other exception escapes, so
-// the caller sees it. With XPARAM_FUZZ_VERBOSE set, whether each input was accepted or refused
-// (and why) is printed on stderr (to check that seeds are valid). Crashes, hangs and undefined
-// behaviour are caught by the sanitizers.
+// InvalidInputError (the documented reaction to bad input), saying which (FuzzOutcome); every
+// other exception escapes, so the caller sees it. With XPARAM_FUZZ_VERBOSE set, whether each input
+// was accepted or refused (and why) is printed on stderr (to check that seeds are valid). Crashes,
+// hangs and undefined behaviour are caught by the sanitizers.
 //
 // The readers that validate against other inputs (match.json against two skeletons, map.json
 // against the source vertex count and the target mesh) get them from the context folder
@@ -81,6 +81,13 @@ inline const std::vector<std::string>& fuzz_target_names() {
   return names;
 }
 
+/// What one input did: accepted, or refused with InvalidInputError.
+struct FuzzOutcome {
+  bool refused = false;
+  std::string file;     ///< InvalidInputError::file() when refused
+  std::string message;  ///< InvalidInputError::what() when refused
+};
+
 namespace detail {
 
 /// A private temporary folder for the mesh inputs (removed at exit).
@@ -105,35 +112,42 @@ inline const std::string& temp_dir() {
   return dir;
 }
 
-// Runs f; InvalidInputError (the documented reaction to bad input) is swallowed.
+// Runs f; InvalidInputError (the documented reaction to bad input) is swallowed and reported
+// in the outcome.
 template <typename F>
-void expect_valid_or_invalid_input(F&& f) {
+FuzzOutcome expect_valid_or_invalid_input(F&& f) {
+  FuzzOutcome out;
   try {
     f();
     if (std::getenv("XPARAM_FUZZ_VERBOSE")) std::fprintf(stderr, "xparam-fuzz: accepted\n");
   } catch (const InvalidInputError& e) {
+    out.refused = true;
+    out.file = e.file();
+    out.message = e.what();
     if (std::getenv("XPARAM_FUZZ_VERBOSE"))
       std::fprintf(stderr, "xparam-fuzz: refused: %s\n", e.what());
   }
+  return out;
 }
 
-inline void fuzz_mesh(const uint8_t* data, size_t size, const std::string& ext) {
+inline FuzzOutcome fuzz_mesh(const uint8_t* data, size_t size, const std::string& ext) {
   const std::string path = temp_dir() + "/input." + ext;
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
     if (!out) throw std::runtime_error("fuzz: cannot write " + path);
   }
-  expect_valid_or_invalid_input([&] { load_mesh(path, MeshLoadOptions()); });
+  return expect_valid_or_invalid_input([&] { load_mesh(path, MeshLoadOptions()); });
 }
 
 // Parses the document as the stages do (the schema check first, then the typed reader inside
 // parse_fields).
 template <typename Read>
-void fuzz_json(const uint8_t* data, size_t size, const std::string& kind, int major, Read&& read) {
+FuzzOutcome fuzz_json(const uint8_t* data, size_t size, const std::string& kind, int major,
+                      Read&& read) {
   const std::string path = "fuzz-input." + kind + ".json";
   const std::string text(reinterpret_cast<const char*>(data), size);
-  expect_valid_or_invalid_input([&] {
+  return expect_valid_or_invalid_input([&] {
     const json doc = parse_json_document(text, path, kind, major);
     parse_fields(path, [&] {
       read(doc, path);
@@ -145,8 +159,8 @@ void fuzz_json(const uint8_t* data, size_t size, const std::string& kind, int ma
 }  // namespace detail
 
 /// Feeds one input to target `name` (see fuzz_target_names). Returns on success or
-/// InvalidInputError; any other exception propagates.
-inline void run_fuzz_target(const std::string& name, const uint8_t* data, size_t size) {
+/// InvalidInputError (which of the two: the outcome); any other exception propagates.
+inline FuzzOutcome run_fuzz_target(const std::string& name, const uint8_t* data, size_t size) {
   using detail::fuzz_json;
   if (name.rfind("mesh_", 0) == 0) return detail::fuzz_mesh(data, size, name.substr(5));
   if (name == "json_skeleton")
@@ -175,13 +189,16 @@ inline void run_fuzz_target(const std::string& name, const uint8_t* data, size_t
     const FuzzContext& c = fuzz_context();
     // As the reproject/evaluate stages read map.json, and as evaluate reads a ground-truth map
     // (target_face -1 allowed).
-    fuzz_json(data, size, "map", kMapSchemaMajor, [&](const json& d, const std::string& p) {
-      surface_map_from_json(d, p, c.source_vertices, c.target_mesh);
-    });
-    fuzz_json(data, size, "map", kMapSchemaMajor, [&](const json& d, const std::string& p) {
-      surface_map_from_json(d, p, c.source_vertices, c.target_mesh, true);
-    });
-    return;
+    // Refused if either reading refuses it (the first refusal is reported).
+    const FuzzOutcome stage =
+        fuzz_json(data, size, "map", kMapSchemaMajor, [&](const json& d, const std::string& p) {
+          surface_map_from_json(d, p, c.source_vertices, c.target_mesh);
+        });
+    const FuzzOutcome truth =
+        fuzz_json(data, size, "map", kMapSchemaMajor, [&](const json& d, const std::string& p) {
+          surface_map_from_json(d, p, c.source_vertices, c.target_mesh, true);
+        });
+    return stage.refused ? stage : truth;
   }
   throw std::invalid_argument("run_fuzz_target: unknown target \"" + name + "\"");
 }

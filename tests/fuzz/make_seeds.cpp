@@ -111,7 +111,7 @@ int main(int argc, char** argv) {
   }
   write_text(dir + "/mesh_off/cube_quads.off", off);
   write_text(dir + "/mesh_off/open_box.off", open);
-  for (size_t p = 0; p + 8 < cube_v.size();) {
+  for (size_t p = 0; p < cube_v.size();) {  // every line of cube_v, the last one included
     size_t e = cube_v.find('\n', p);
     obj += "v " + cube_v.substr(p, e - p) + "\n";
     p = e + 1;
