@@ -30,11 +30,13 @@ struct VertexFaces {
   VertexFaces(const Eigen::MatrixXi& F, int nv) : offset(static_cast<size_t>(nv) + 1, 0) {
     for (Eigen::Index f = 0; f < F.rows(); ++f)
       for (int k = 0; k < 3; ++k) ++offset[static_cast<size_t>(F(f, k)) + 1];
-    for (int v = 0; v < nv; ++v) offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
+    for (int v = 0; v < nv; ++v)
+      offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
     face.resize(static_cast<size_t>(offset.back()));
     std::vector<int> at(offset.begin(), offset.end() - 1);
     for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) face[static_cast<size_t>(at[static_cast<size_t>(F(f, k))]++)] = static_cast<int>(f);
+      for (int k = 0; k < 3; ++k)
+        face[static_cast<size_t>(at[static_cast<size_t>(F(f, k))]++)] = static_cast<int>(f);
   }
   template <class Fn>
   void each(int v, Fn fn) const {
@@ -71,9 +73,9 @@ int incident_flips(int v, const Eigen::Vector3d& p, int p_face, const Mesh& sour
 // Relocates the vertices of flipped faces (see the header). Returns the moves accepted.
 int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& target,
              const VertexFaces& sf, const VertexFaces& tf, const EdgeWeights& w,
-             const std::vector<char>& flags, const AabbTree& tree,
-             const Eigen::MatrixXd& normals, std::vector<ClosestPoint>& images,
-             std::vector<int>* moved, long long* queries, long long budget, double target_edge) {
+             const std::vector<char>& flags, const AabbTree& tree, const Eigen::MatrixXd& normals,
+             std::vector<ClosestPoint>& images, std::vector<int>* moved, long long* queries,
+             long long budget, double target_edge) {
   std::vector<int> verts;
   for (Eigen::Index f = 0; f < source.F.rows(); ++f)
     if (flags[static_cast<size_t>(f)])
@@ -106,12 +108,14 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
     // Coarse sources on fine targets: search as far as the vertex's image edges reach.
     double reach = 0;
     int deg = 0;
-    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e, ++deg)
-      reach += (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point).norm();
-    const int rings = std::max(
-        options.search_rings,
-        std::min(options.max_search_rings,
-                 deg > 0 ? static_cast<int>(std::ceil(reach / deg / target_edge)) : 0));
+    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
+         ++e, ++deg)
+      reach += (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point)
+                   .norm();
+    const int rings =
+        std::max(options.search_rings,
+                 std::min(options.max_search_rings,
+                          deg > 0 ? static_cast<int>(std::ceil(reach / deg / target_edge)) : 0));
     for (int r = 0; r < rings; ++r) {
       const size_t end = ring.size();
       for (size_t i = begin; i < end; ++i)
@@ -130,7 +134,8 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
     cands.clear();
     {
       const ClosestPoint cp = tree.closest_point(avg, img.face);
-      if (cp.face >= 0) cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
+      if (cp.face >= 0)
+        cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
     }
     for (int g : ring) {
       for (int k = -1; k < 3; ++k) {
@@ -149,8 +154,8 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
     if (cands.size() > static_cast<size_t>(options.max_candidates))
       cands.resize(static_cast<size_t>(options.max_candidates));
     for (const Candidate& c : cands) {
-      const int fl = incident_flips(v, c.point, c.face, source, sf, images, tree, normals, best_flips,
-                                     queries);
+      const int fl = incident_flips(v, c.point, c.face, source, sf, images, tree, normals,
+                                    best_flips, queries);
       if (fl < best_flips) {
         best_flips = fl;
         best.face = c.face;
@@ -180,8 +185,9 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
                          std::to_string(nv) + " source vertices");
   if (options.max_rounds < 0 || options.rings < 0 || options.grow_every < 1 ||
       options.max_rings < options.rings || options.passes < 1 || options.search_rings < 0)
-    throw UsageError("untangle_map: invalid options (need max_rounds >= 0, 0 <= rings <= "
-                     "max_rings, grow_every >= 1, passes >= 1, search_rings >= 0)");
+    throw UsageError(
+        "untangle_map: invalid options (need max_rounds >= 0, 0 <= rings <= "
+        "max_rings, grow_every >= 1, passes >= 1, search_rings >= 0)");
   UntangleStats st;
   std::vector<char> flags;
   st.flipped_before = count_flips(source, images, tree, target_normals, &flags);

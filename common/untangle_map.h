@@ -52,11 +52,11 @@ struct UntangleOptions {
 };
 
 struct UntangleStats {
-  int flipped_before = 0;  ///< flipped image triangles of the input map
-  int flipped_after = 0;   ///< ... of the output map
-  int rounds = 0;          ///< rounds run
-  int moved_vertices = 0;  ///< vertices whose image the output changed
-  int relocated = 0;       ///< relocation moves accepted
+  int flipped_before = 0;         ///< flipped image triangles of the input map
+  int flipped_after = 0;          ///< ... of the output map
+  int rounds = 0;                 ///< rounds run
+  int moved_vertices = 0;         ///< vertices whose image the output changed
+  int relocated = 0;              ///< relocation moves accepted
   bool budget_exhausted = false;  ///< stopped because UntangleOptions::query_budget was spent
 };
 

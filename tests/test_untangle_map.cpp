@@ -16,7 +16,8 @@ namespace {
 
 std::vector<ClosestPoint> identity_images(const Mesh& m, const AabbTree& tree) {
   std::vector<ClosestPoint> img(static_cast<size_t>(m.num_vertices()));
-  for (int v = 0; v < m.num_vertices(); ++v) img[static_cast<size_t>(v)] = tree.closest_point(m.V.row(v).transpose());
+  for (int v = 0; v < m.num_vertices(); ++v)
+    img[static_cast<size_t>(v)] = tree.closest_point(m.V.row(v).transpose());
   return img;
 }
 
@@ -44,7 +45,8 @@ TEST(MapOrientation, TriangleOrientationAgainstAPlane) {
   Eigen::MatrixXd n = face_unit_normals(plane);
   EXPECT_NEAR(n(0, 2), 1.0, 1e-12) << "the plane's normal should be +z";
   const Eigen::Vector3d a(0.2, 0.2, 0), b(0.8, 0.2, 0), c(0.5, 0.7, 0);
-  EXPECT_FALSE(image_triangle_flipped(tree, n, a, b, c, -1)) << "a counter-clockwise triangle is not flipped";
+  EXPECT_FALSE(image_triangle_flipped(tree, n, a, b, c, -1))
+      << "a counter-clockwise triangle is not flipped";
   EXPECT_TRUE(image_triangle_flipped(tree, n, a, c, b, -1)) << "a clockwise triangle is flipped";
 }
 
@@ -69,8 +71,8 @@ TEST(UntangleMap, RemovesPlantedFolds) {
   for (int f = 0; f < m.num_faces() && planted.size() < 6; f += m.num_faces() / 7) {
     const int v = m.F(f, 0), u = m.F(f, 1), w = m.F(f, 2);
     // Reflect v across the midpoint of its opposite edge (u, w): the face turns over.
-    const Eigen::Vector3d q = img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
-                              img[static_cast<size_t>(v)].point;
+    const Eigen::Vector3d q = img[static_cast<size_t>(u)].point +
+                              img[static_cast<size_t>(w)].point - img[static_cast<size_t>(v)].point;
     img[static_cast<size_t>(v)] = tree.closest_point(q);
     planted.push_back(v);
   }

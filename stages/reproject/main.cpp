@@ -16,7 +16,8 @@ int main(int argc, char** argv) {
   ReprojectOptions opt;
   stage.add_input("--smoothed", smoothed_path, "smoothed.json from xparam-smooth");
   stage.add_input("--target-mesh", tgt_path, "target mesh");
-  stage.add_input("--source-mesh", src_path, "source mesh (its faces drive the untangling and --ply)");
+  stage.add_input("--source-mesh", src_path,
+                  "source mesh (its faces drive the untangling and --ply)");
   stage.add_output("--out", out_path, "map.json (schema xparam.map/1)");
   stage.add_output("--ply", ply_path, "source connectivity at the mapped positions (PLY)", false);
   stage.add_param("--threads", opt.threads, "threads for the queries (0: all cores)");
@@ -32,8 +33,9 @@ int main(int argc, char** argv) {
                   "target-face rings searched for a relocated vertex's new image");
   stage.add_param("--untangle-max-search-rings", opt.untangle.max_search_rings,
                   "... more where a vertex's image edges span more target edges, up to this");
-  stage.add_param("--untangle-candidates", opt.untangle.max_candidates,
-                  "relocation candidates evaluated per vertex (nearest to the neighbours' average)");
+  stage.add_param(
+      "--untangle-candidates", opt.untangle.max_candidates,
+      "relocation candidates evaluated per vertex (nearest to the neighbours' average)");
   stage.add_param("--untangle-budget", opt.untangle.query_budget,
                   "flip tests per source vertex the untangling may spend in total");
   stage.add_param("--untangle-patience", opt.untangle.patience,
@@ -44,7 +46,8 @@ int main(int argc, char** argv) {
     require_made_from(sdoc, smoothed_path, "target_mesh", tgt_path, T.sha256);
     SmoothedPositions sm = smoothed_from_json(sdoc, smoothed_path);
     if (sm.target_vertices != T.mesh.num_vertices() || sm.target_faces != T.mesh.num_faces())
-      throw InvalidInputError(smoothed_path, "was made for a target of another size than " + tgt_path);
+      throw InvalidInputError(smoothed_path,
+                              "was made for a target of another size than " + tgt_path);
     LoadedMesh S = load_mesh(src_path);
     require_made_from(sdoc, smoothed_path, "source_mesh", src_path, S.sha256);
     if (S.mesh.num_vertices() != sm.source_vertices)

@@ -21,7 +21,8 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   AabbTree tree(target);
   std::vector<ClosestPoint> cps = tree.closest_points(positions, options.threads);
   ReprojectResult r;
-  for (size_t i = 0; i < cps.size(); ++i) r.max_distance = std::max(r.max_distance, std::sqrt(cps[i].sq_distance));
+  for (size_t i = 0; i < cps.size(); ++i)
+    r.max_distance = std::max(r.max_distance, std::sqrt(cps[i].sq_distance));
   double sum = 0;
   for (const ClosestPoint& c : cps) sum += std::sqrt(c.sq_distance);
   r.mean_distance = cps.empty() ? 0.0 : sum / static_cast<double>(cps.size());

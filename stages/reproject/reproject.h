@@ -20,7 +20,7 @@ struct ReprojectOptions {
 
 struct ReprojectResult {
   SurfaceMap map;
-  double max_distance = 0;   ///< largest distance moved onto the surface
+  double max_distance = 0;  ///< largest distance moved onto the surface
   double mean_distance = 0;
   UntangleStats untangle;
 };

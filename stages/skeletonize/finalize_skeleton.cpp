@@ -677,7 +677,8 @@ int remove_excursions(Graph& g, const View& view, double jump_ratio) {
     for (size_t i = 0; i + 1 < n; ++i)
       step[i] = (g.pos[static_cast<size_t>(gi[i + 1])] - g.pos[static_cast<size_t>(gi[i])]).norm();
     std::vector<double> sorted = step;
-    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                     sorted.end());
     const double median = sorted[sorted.size() / 2];
     if (!(median > 0)) continue;
     // Both bracketing nodes are interior: next to a feature node a V-shaped start is how a
@@ -696,7 +697,8 @@ int remove_excursions(Graph& g, const View& view, double jump_ratio) {
             ++moved;
           }
           for (size_t k = in; k <= out; ++k)
-            step[k] = (g.pos[static_cast<size_t>(gi[k + 1])] - g.pos[static_cast<size_t>(gi[k])]).norm();
+            step[k] =
+                (g.pos[static_cast<size_t>(gi[k + 1])] - g.pos[static_cast<size_t>(gi[k])]).norm();
           in = out;
         }
         break;
