@@ -263,14 +263,9 @@ std::vector<std::vector<double>> symmetry_table(const SkeletonTree& tree,
 /// length, vertex share and radius of the best-agreeing combination of own branch and limb
 /// on either side (a toe's limb may match a leg's own branch, an ear's branch an ear's).
 double unary_cost(const TerminalInfo& a, const TerminalInfo& b, const SkelmatchOptions& o) {
-  const Extent ea[2] = {{a.len, a.share, a.own_logr, a.has_own_radius},
-                        {a.limb_len, a.limb_share, a.logr, a.has_radius}};
-  const Extent eb[2] = {{b.len, b.share, b.own_logr, b.has_own_radius},
-                        {b.limb_len, b.limb_share, b.logr, b.has_radius}};
-  double best = std::numeric_limits<double>::infinity();
-  for (const Extent& x : ea)
-    for (const Extent& y : eb) best = std::min(best, extent_cost(x, y, o));
   const bool radius = (a.has_radius || a.has_own_radius) && (b.has_radius || b.has_own_radius);
+  // extent_residual is the best extent cost divided by its term count.
+  const double best = extent_residual(a, b, o) * (radius ? 3.0 : 2.0);
   double sum = rho((a.ecc - b.ecc) / o.sigma_eccentricity) +
                rho((a.dcore - b.dcore) / o.sigma_eccentricity) + best;
   return sum / (radius ? 5.0 : 4.0);
