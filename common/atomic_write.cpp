@@ -1,7 +1,9 @@
 #include "common/atomic_write.h"
 
+#include <signal.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -18,10 +20,34 @@ std::string temp_name(const std::string& path) {
   std::string name = "." + p.filename().string() + ".tmp." + std::to_string(::getpid());
   return (p.parent_path() / name).string();
 }
+
+// Removes the temporaries of `path` (".<name>.tmp.<pid>") left by writers that no longer run:
+// a process killed between creating its temporary and the rename (SIGKILL, or a signal the
+// stage does not handle) cannot remove it, and nothing else would. A temporary whose pid is
+// alive (another writer of the same file, or an unrelated process that got the pid) is kept.
+void remove_stale_temporaries(const std::string& path) {
+  namespace fs = std::filesystem;
+  fs::path p(path);
+  fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  const std::string prefix = "." + p.filename().string() + ".tmp.";
+  std::error_code ec;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const long pid = std::stol(digits);
+    if (pid <= 0 || pid == static_cast<long>(::getpid())) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+    std::error_code rm_ec;
+    fs::remove(it->path(), rm_ec);
+  }
+}
 }  // namespace
 
 void write_with_atomic_rename(const std::string& path,
                               const std::function<bool(const std::string&)>& writer) {
+  remove_stale_temporaries(path);
   std::string tmp = temp_name(path);
   bool ok = false;
   try {
