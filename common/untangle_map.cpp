@@ -8,6 +8,8 @@
 #include "common/errors.h"
 #include "common/map_orientation.h"
 #include "common/mean_value_weights.h"
+#include "common/untangle_in_charts.h"
+#include "common/vertex_faces.h"
 
 namespace xparam {
 namespace {
@@ -23,27 +25,6 @@ int count_flips(const Mesh& source, const std::vector<ClosestPoint>& images, con
   *flags = flipped_image_faces(source.F, p, f, tree, normals);
   return static_cast<int>(std::count(flags->begin(), flags->end(), 1));
 }
-
-// Vertex -> incident faces, compressed rows.
-struct VertexFaces {
-  std::vector<int> offset, face;
-  VertexFaces(const Eigen::MatrixXi& F, int nv) : offset(static_cast<size_t>(nv) + 1, 0) {
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) ++offset[static_cast<size_t>(F(f, k)) + 1];
-    for (int v = 0; v < nv; ++v)
-      offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
-    face.resize(static_cast<size_t>(offset.back()));
-    std::vector<int> at(offset.begin(), offset.end() - 1);
-    for (Eigen::Index f = 0; f < F.rows(); ++f)
-      for (int k = 0; k < 3; ++k)
-        face[static_cast<size_t>(at[static_cast<size_t>(F(f, k))]++)] = static_cast<int>(f);
-  }
-  template <class Fn>
-  void each(int v, Fn fn) const {
-    for (int i = offset[static_cast<size_t>(v)]; i < offset[static_cast<size_t>(v) + 1]; ++i)
-      fn(face[static_cast<size_t>(i)]);
-  }
-};
 
 // Flipped or zero-area image triangles among the faces around source vertex v when v's image
 // is at p.
@@ -192,13 +173,36 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
   std::vector<char> flags;
   st.flipped_before = count_flips(source, images, tree, target_normals, &flags);
   st.flipped_after = st.flipped_before;
-  if (st.flipped_before == 0 || options.max_rounds == 0) return st;
+  if (st.flipped_before == 0) return st;
+  const std::vector<ClosestPoint> input = images;
+  // Charts first (they unfold whole tangles at once), the rounds on what they leave, then the
+  // charts again on what the rounds leave.
+  st.chart = untangle_in_charts(options.chart, source, target, tree, target_normals, images);
+  int flips = count_flips(source, images, tree, target_normals, &flags);
+  auto finish = [&] {
+    if (st.chart.flipped_after > 0 && flips > 0) {
+      const ChartUntangleStats again =
+          untangle_in_charts(options.chart, source, target, tree, target_normals, images);
+      st.chart.clusters += again.clusters;
+      st.chart.accepted += again.accepted;
+      st.chart.skipped_not_disk += again.skipped_not_disk;
+      st.chart.stuck_in_chart += again.stuck_in_chart;
+      st.chart.worse_in_3d += again.worse_in_3d;
+      st.chart.moved_too_far += again.moved_too_far;
+      st.chart.flipped_after = again.flipped_after;
+    }
+    st.flipped_after = count_flips(source, images, tree, target_normals, &flags);
+    for (int v = 0; v < nv; ++v)
+      if (images[static_cast<size_t>(v)].face != input[static_cast<size_t>(v)].face ||
+          images[static_cast<size_t>(v)].point != input[static_cast<size_t>(v)].point)
+        ++st.moved_vertices;
+    return st;
+  };
+  if (flips == 0 || options.max_rounds == 0) return finish();
 
   EdgeWeights w = mean_value_weights(source.V, source.F);
   normalize_rows(w);
   const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
-  const std::vector<ClosestPoint> input = images;
-  int flips = st.flipped_before;
   long long queries = 0;
   double target_edge = 0;
   for (int f = 0; f < target.num_faces(); ++f)
@@ -299,14 +303,9 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
     }
   }
   images = best;
-  // Report with the evaluation's convention (zero-area images are not flips there).
-  st.flipped_after = count_flips(source, images, tree, target_normals, &flags);
   st.budget_exhausted = queries > budget;
-  for (int v = 0; v < nv; ++v)
-    if (images[static_cast<size_t>(v)].face != input[static_cast<size_t>(v)].face ||
-        images[static_cast<size_t>(v)].point != input[static_cast<size_t>(v)].point)
-      ++st.moved_vertices;
-  return st;
+  // Report with the evaluation's convention (zero-area images are not flips there).
+  return finish();
 }
 
 }  // namespace xparam

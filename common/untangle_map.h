@@ -20,10 +20,14 @@
 
 #include "common/aabb_tree.h"
 #include "common/mesh.h"
+#include "common/untangle_in_charts.h"
 
 namespace xparam {
 
 struct UntangleOptions {
+  /// Last step: planar untangling in local charts of the target (untangle_in_charts.h) of what
+  /// the smoothing and relocation rounds below leave.
+  ChartUntangleOptions chart;
   /// Rounds of (find flipped faces, smooth around them); 0 disables the step.
   int max_rounds = 60;
   /// Rings of vertices around the flipped faces smoothed in the first round.
@@ -53,6 +57,7 @@ struct UntangleOptions {
 
 struct UntangleStats {
   int flipped_before = 0;         ///< flipped image triangles of the input map
+  ChartUntangleStats chart;       ///< the chart step's own counts
   int flipped_after = 0;          ///< ... of the output map
   int rounds = 0;                 ///< rounds run
   int moved_vertices = 0;         ///< vertices whose image the output changed

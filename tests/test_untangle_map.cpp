@@ -8,6 +8,7 @@
 #include "common/errors.h"
 #include "common/map_orientation.h"
 #include "common/synthetic_shapes.h"
+#include "common/untangle_in_charts.h"
 #include "common/untangle_map.h"
 
 using namespace xparam;
@@ -98,13 +99,96 @@ TEST(UntangleMap, DisabledAndBadOptions) {
   std::swap(img[0], img[1]);
   UntangleOptions off;
   off.max_rounds = 0;
+  off.chart.attempts = 0;
   std::vector<ClosestPoint> copy = img;
   UntangleStats st = untangle_map(off, m, m, tree, n, copy);
-  EXPECT_EQ(st.moved_vertices, 0) << "max_rounds = 0 must leave the map as it is";
+  EXPECT_EQ(st.moved_vertices, 0)
+      << "max_rounds = 0 and chart.attempts = 0 must leave the map as it is";
   UntangleOptions bad;
   bad.passes = 0;
   EXPECT_THROW(untangle_map(bad, m, m, tree, n, copy), UsageError) << "passes = 0 must be refused";
   std::vector<ClosestPoint> short_images(3);
   EXPECT_THROW(untangle_map(UntangleOptions(), m, m, tree, n, short_images), AlgorithmError)
       << "an image count that does not match the source must be refused";
+}
+
+// A patch of the map mirrored within itself: its triangles are all inverted and its rim is torn.
+// The chart step alone (no smoothing/relocation rounds) must untangle it, locally.
+TEST(ChartUntangle, UnfoldsAMirroredPatchInAChart) {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree(m);
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+  // The vertex nearest the capsule's middle, and the patch of vertices within radius r of it.
+  const Eigen::Vector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
+  const Eigen::Vector3d mid = 0.5 * (lo + hi) + Eigen::Vector3d(0, 0, 0.5 * (hi.z() - lo.z()));
+  int c = 0;
+  for (int v = 1; v < m.num_vertices(); ++v)
+    if ((m.V.row(v).transpose() - mid).norm() < (m.V.row(c).transpose() - mid).norm()) c = v;
+  double edge = 0;
+  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
+  edge /= m.num_faces();
+  const Eigen::Vector3d pc = m.V.row(c).transpose();
+  const double r = 3.0 * edge;
+  // Mirror the patch's images across the plane through pc normal to a tangent direction.
+  const Eigen::Vector3d normal = n.row(img[static_cast<size_t>(c)].face).transpose();
+  const Eigen::Vector3d t =
+      normal.cross(Eigen::Vector3d(0, 1, 0)).norm() > 0.5
+          ? Eigen::Vector3d(normal.cross(Eigen::Vector3d(0, 1, 0)).normalized())
+          : Eigen::Vector3d(normal.cross(Eigen::Vector3d(1, 0, 0)).normalized());
+  int patch = 0;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const Eigen::Vector3d p = m.V.row(v).transpose();
+    if ((p - pc).norm() > r) continue;
+    img[static_cast<size_t>(v)] = tree.closest_point(p - 2.0 * (p - pc).dot(t) * t);
+    ++patch;
+  }
+  ASSERT_GE(patch, 10) << "the mirrored patch should hold a few rings of vertices";
+  const int before = flips_of(m, img, tree, n);
+  ASSERT_GT(before, 10) << "mirroring a patch should flip its triangles";
+  // A mirror moves images by up to 2 r = 6 edges: beyond the default max_move, which must then
+  // refuse the repair and leave the map as it is.
+  std::vector<ClosestPoint> guarded = img;
+  ChartUntangleOptions strict;
+  strict.max_move = 0.5;
+  const ChartUntangleStats sg = untangle_in_charts(strict, m, m, tree, n, guarded);
+  EXPECT_GE(sg.moved_too_far, 1) << "max_move = 0.5 edges should have refused a chart";
+  EXPECT_EQ(sg.moved_vertices, 0) << "a refused chart must leave the map unchanged";
+  ChartUntangleOptions opt;
+  opt.max_move = 10.0;
+  ChartUntangleStats st = untangle_in_charts(opt, m, m, tree, n, img);
+  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the chart step left flipped triangles";
+  EXPECT_EQ(st.flipped_after, 0) << "the chart step's own count disagrees";
+  EXPECT_GE(st.accepted, 1) << "at least one chart should have been kept";
+  EXPECT_EQ(st.skipped_not_disk, 0) << "a patch on a capsule has a disk-shaped chart";
+  // Only vertices near the patch moved, and none ended up far from its true image.
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const Eigen::Vector3d p = m.V.row(v).transpose();
+    const double moved = (img[static_cast<size_t>(v)].point - p).norm();
+    if ((p - pc).norm() > r + 8.0 * edge) {
+      EXPECT_LT(moved, 1e-9) << "vertex " << v << " far from the patch moved";
+    }
+    EXPECT_LT(moved, 2.0 * r) << "vertex " << v << " was moved beyond the patch";
+  }
+}
+
+TEST(ChartUntangle, BadOptionsAndCountsAreRefused) {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree(m);
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+  ChartUntangleOptions bad;
+  bad.kernel_passes = 0;
+  EXPECT_THROW(untangle_in_charts(bad, m, m, tree, n, img), UsageError)
+      << "kernel_passes = 0 must be refused";
+  bad = ChartUntangleOptions();
+  bad.margin = 0.7;
+  EXPECT_THROW(untangle_in_charts(bad, m, m, tree, n, img), UsageError)
+      << "a margin >= 0.5 (an empty kernel) must be refused";
+  std::vector<ClosestPoint> short_images(3);
+  EXPECT_THROW(untangle_in_charts(ChartUntangleOptions(), m, m, tree, n, short_images),
+               AlgorithmError)
+      << "an image count that does not match the source must be refused";
+  const ChartUntangleStats st = untangle_in_charts(ChartUntangleOptions(), m, m, tree, n, img);
+  EXPECT_EQ(st.moved_vertices, 0) << "a fold-free map must be left alone";
 }

@@ -40,6 +40,22 @@ int main(int argc, char** argv) {
                   "flip tests per source vertex the untangling may spend in total");
   stage.add_param("--untangle-patience", opt.untangle.patience,
                   "stop after this many rounds without a new lowest flip count");
+  stage.add_param("--chart-attempts", opt.untangle.chart.attempts,
+                  "chart untangling attempts (0: off), each with larger clusters");
+  stage.add_param("--chart-rings", opt.untangle.chart.rings,
+                  "source rings around flipped faces freed in the first chart attempt");
+  stage.add_param("--chart-ring-step", opt.untangle.chart.ring_step,
+                  "rings added per chart attempt");
+  stage.add_param("--chart-target-rings", opt.untangle.chart.target_rings,
+                  "target-face rings around the images that make a chart");
+  stage.add_param("--chart-kernel-passes", opt.untangle.chart.kernel_passes,
+                  "Gauss-Seidel kernel-projection passes per chart");
+  stage.add_param("--chart-margin", opt.untangle.chart.margin,
+                  "kernel shrink: least new triangle height / link edge");
+  stage.add_param("--chart-max-move", opt.untangle.chart.max_move,
+                  "reject a chart that moves an image further (mean target edges)");
+  stage.add_param("--chart-max-cluster", opt.untangle.chart.max_cluster_vertices,
+                  "clusters with more free vertices are left to the rounds");
   return stage.run(argc, argv, [&] {
     LoadedMesh T = load_mesh(tgt_path);
     json sdoc = read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
@@ -57,6 +73,14 @@ int main(int argc, char** argv) {
     ReprojectResult r = run_reproject(opt, S.mesh, T.mesh, sm.position);
     log_info("reproject: " + std::to_string(r.map.size()) + " vertices, mean distance moved " +
              std::to_string(r.mean_distance) + ", max " + std::to_string(r.max_distance));
+    const ChartUntangleStats& ch = r.untangle.chart;
+    log_info("reproject: chart untangling: " + std::to_string(ch.flipped_before) + " -> " +
+             std::to_string(ch.flipped_after) + " flipped or zero-area image triangles, " +
+             std::to_string(ch.accepted) + " of " + std::to_string(ch.clusters) +
+             " cluster charts kept, " + std::to_string(ch.skipped_not_disk) + " not disks, " +
+             std::to_string(ch.stuck_in_chart) + " stuck in the chart, " +
+             std::to_string(ch.worse_in_3d) + " not better on the surface, " +
+             std::to_string(ch.moved_too_far) + " moving an image too far");
     log_info("reproject: untangling: " + std::to_string(r.untangle.flipped_before) +
              " flipped image triangles -> " + std::to_string(r.untangle.flipped_after) + " in " +
              std::to_string(r.untangle.rounds) + " rounds, " +
@@ -71,6 +95,16 @@ int main(int argc, char** argv) {
                                   {"max_distance", r.max_distance},
                                   {"flipped_before_untangle", r.untangle.flipped_before},
                                   {"flipped_after_untangle", r.untangle.flipped_after},
+                                  {"chart_untangle",
+                                   {{"flipped_before", ch.flipped_before},
+                                    {"flipped_after", ch.flipped_after},
+                                    {"clusters", ch.clusters},
+                                    {"accepted", ch.accepted},
+                                    {"not_disks", ch.skipped_not_disk},
+                                    {"stuck", ch.stuck_in_chart},
+                                    {"not_better", ch.worse_in_3d},
+                                    {"too_far", ch.moved_too_far},
+                                    {"moved_vertices", ch.moved_vertices}}},
                                   {"untangle_rounds", r.untangle.rounds},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},
                                   {"untangle_relocations", r.untangle.relocated},

@@ -42,7 +42,19 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
             {"max_search_rings", o.untangle.max_search_rings},
             {"patience", o.untangle.patience},
             {"max_candidates", o.untangle.max_candidates},
-            {"query_budget", o.untangle.query_budget}}}};
+            {"query_budget", o.untangle.query_budget},
+            {"chart",
+             {{"attempts", o.untangle.chart.attempts},
+              {"rings", o.untangle.chart.rings},
+              {"ring_step", o.untangle.chart.ring_step},
+              {"target_rings", o.untangle.chart.target_rings},
+              {"kernel_passes", o.untangle.chart.kernel_passes},
+              {"margin", o.untangle.chart.margin},
+              {"max_move", o.untangle.chart.max_move},
+              {"growth_steps", o.untangle.chart.growth_steps},
+              {"tutte_sweeps", o.untangle.chart.tutte_sweeps},
+              {"relocation_passes", o.untangle.chart.relocation_passes},
+              {"max_cluster_vertices", o.untangle.chart.max_cluster_vertices}}}}}};
 }
 
 }  // namespace xparam
