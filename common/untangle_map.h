@@ -52,7 +52,7 @@ struct UntangleOptions {
   /// ... per vertex of the larger mesh, and at least this many in all.
   long long min_query_budget = 2000000;
   /// Stop after this many rounds without a new lowest flip count.
-  int patience = 10;
+  int patience = 4;
 };
 
 struct UntangleStats {
