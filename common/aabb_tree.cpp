@@ -1,6 +1,7 @@
 #include "common/aabb_tree.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <thread>
 
@@ -29,6 +30,7 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   nodes_.clear();
   faces_.clear();
   corners_.clear();
+  unit_normals_.clear();
   slot_of_face_.clear();
   max_depth_ = 0;
   const int nf = static_cast<int>(F.rows());
@@ -63,6 +65,15 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
       ordered[static_cast<size_t>(3 * s + k)] = corners_[static_cast<size_t>(3 * f + k)];
   }
   corners_.swap(ordered);
+  // Unit normals in leaf order: the distance to a face's plane bounds the distance to the face.
+  unit_normals_.assign(static_cast<size_t>(nf), Eigen::Vector3d::Zero());
+  for (int s = 0; s < nf; ++s) {
+    const Eigen::Vector3d n =
+        (corners_[static_cast<size_t>(3 * s + 1)] - corners_[static_cast<size_t>(3 * s)])
+            .cross(corners_[static_cast<size_t>(3 * s + 2)] - corners_[static_cast<size_t>(3 * s)]);
+    const double len = n.norm();
+    if (len > 0 && std::isfinite(len)) unit_normals_[static_cast<size_t>(s)] = n / len;
+  }
 }
 
 int AabbTree::build_node(int begin, int end, std::vector<Eigen::Vector3d>& centroids, int depth) {
@@ -127,6 +138,9 @@ void AabbTree::search(const Eigen::Vector3d& q, ClosestPoint& best) const {
     if (node.right < 0) {
       for (int s = node.begin; s < node.end; ++s) {
         const size_t k = static_cast<size_t>(s);
+        // The face is no nearer than its plane (a zero normal gives the bound 0).
+        const double h = unit_normals_[k].dot(q - corners_[3 * k]);
+        if (h * h > best.sq_distance) continue;
         Eigen::Vector3d bary;
         const Eigen::Vector3d p = closest_point_on_triangle(q, corners_[3 * k], corners_[3 * k + 1],
                                                             corners_[3 * k + 2], &bary);

@@ -56,9 +56,10 @@ class AabbTree {
   void search(const Eigen::Vector3d& q, ClosestPoint& best) const;
 
   std::vector<Node> nodes_;
-  std::vector<int> faces_;                ///< face ids in leaf order
-  std::vector<Eigen::Vector3d> corners_;  ///< 3 corners per face, in leaf order
-  std::vector<int> slot_of_face_;         ///< face id -> position in faces_
+  std::vector<int> faces_;                     ///< face ids in leaf order
+  std::vector<Eigen::Vector3d> corners_;       ///< 3 corners per face, in leaf order
+  std::vector<int> slot_of_face_;              ///< face id -> position in faces_
+  std::vector<Eigen::Vector3d> unit_normals_;  ///< per face in leaf order (zero if degenerate)
   int max_depth_ = 0;
 };
 
