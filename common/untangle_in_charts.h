@@ -43,7 +43,7 @@ struct ChartUntangleOptions {
   /// link edge (retried with a tenth of it, then none, when the kernel comes out empty).
   double margin = 0.1;
   /// Gauss-Seidel sweeps of the Tutte re-solve of a cluster the kernel passes leave tangled.
-  int tutte_sweeps = 300;
+  int tutte_sweeps = 100;
   /// When the kernel passes and the Tutte solve leave inverted triangles (a notch in the fixed
   /// ring leaves a free vertex no kernel), their fixed corners are freed and the chart is
   /// untangled again, up to this many times.

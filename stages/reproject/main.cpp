@@ -52,6 +52,8 @@ int main(int argc, char** argv) {
                   "Gauss-Seidel kernel-projection passes per chart");
   stage.add_param("--chart-margin", opt.untangle.chart.margin,
                   "kernel shrink: least new triangle height / link edge");
+  stage.add_param("--chart-tutte-sweeps", opt.untangle.chart.tutte_sweeps,
+                  "Gauss-Seidel sweeps of a chart's Tutte re-solve");
   stage.add_param("--chart-max-move", opt.untangle.chart.max_move,
                   "reject a chart that moves an image further (mean target edges)");
   stage.add_param("--chart-max-cluster", opt.untangle.chart.max_cluster_vertices,
