@@ -132,6 +132,8 @@ class ChartUntangler {
         tvert_(static_cast<size_t>(target.num_vertices()), -1),
         smark_(static_cast<size_t>(source.num_faces()), 0) {
     normalize_rows(w_);
+    budget_ = static_cast<long long>(options.work_budget) *
+              std::max(source.num_vertices(), target.num_vertices());
     for (int f = 0; f < target.num_faces(); ++f)
       for (int k = 0; k < 3; ++k)
         target_edge_ +=
@@ -141,6 +143,7 @@ class ChartUntangler {
     for (int f = 0; f < source.num_faces(); ++f) flags_[static_cast<size_t>(f)] = bad(f);
   }
 
+  long long work() const { return work_; }
   int flips() const { return static_cast<int>(std::count(flags_.begin(), flags_.end(), 1)); }
 
   void run(ChartUntangleStats* st) {
@@ -195,6 +198,10 @@ class ChartUntangler {
           }
         }
         if (static_cast<int>(cluster.size()) > opt_.max_cluster_vertices) continue;
+        if (work_ > budget_) {
+          st->budget_exhausted = true;
+          return;
+        }
         std::sort(cluster.begin(), cluster.end());
         // Clusters without a flipped face (a flipped neighbour was fixed by an earlier one).
         bool any = false;
@@ -711,6 +718,7 @@ class ChartUntangler {
     for (int i = 0; i < n; ++i) scale = std::max(scale, P_[static_cast<size_t>(i)].squaredNorm());
     const double tol = 1e-20 * std::max(scale, 1e-30);
     for (int sweep = 0; sweep < opt_.tutte_sweeps; ++sweep) {
+      work_ += num_free / 8 + 1;  // a sweep step is much cheaper than a kernel
       double change = 0;
       for (int i = 0; i < num_free; ++i) {
         Eigen::Vector2d avg = Eigen::Vector2d::Zero();
@@ -730,6 +738,7 @@ class ChartUntangler {
   // whether `avg` lies in it.
   bool kernel_of(int i, double mu, std::vector<Eigen::Vector2d>* poly, const Eigen::Vector2d& avg,
                  bool* avg_inside) {
+    ++work_;
     const int v = all_[static_cast<size_t>(i)];
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
     for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
@@ -849,6 +858,8 @@ class ChartUntangler {
   std::vector<char> flags_;
   std::vector<int> vmark_, slot_, fmark_, local_face_, tvert_, smark_, cmark_, dmark_;
   double target_edge_ = 0;  // mean edge length of the target
+  long long work_ = 0;      // kernel computations (and Tutte sweeps, scaled) so far
+  long long budget_ = 0;    // ... allowed
   int vstamp_ = 0, fstamp_ = 0, sstamp_ = 0, cstamp_ = 0, dstamp_ = 0;
   std::vector<int> all_, faces_, region_;
   std::vector<Eigen::Vector2d> P_, tmp_;
@@ -875,6 +886,7 @@ ChartUntangleStats untangle_in_charts(const ChartUntangleOptions& options, const
   ChartUntangler u(options, source, target, tree, target_normals, images);
   st.flipped_before = u.flips();
   if (st.flipped_before > 0) u.run(&st);
+  st.work = u.work();
   st.flipped_after = u.flips();
   for (size_t v = 0; v < images.size(); ++v)
     if (images[v].face != input[v].face || images[v].point != input[v].point) ++st.moved_vertices;

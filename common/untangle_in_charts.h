@@ -55,20 +55,26 @@ struct ChartUntangleOptions {
   /// edge lengths (untangling a fold is a local repair; a long move is a wrong one: it relocates
   /// an ear tip rather than unfolding it).
   double max_move = 3.0;
+  /// Work budget: kernel computations (the unit of the step's cost; a Tutte sweep over n free
+  /// vertices counts n / 8) per vertex of the larger mesh. When it is spent no further cluster
+  /// is started. Bounds the time on maps with very many folds.
+  int work_budget = 100;
   /// Clusters with more free vertices than this are skipped (left to the next step).
   int max_cluster_vertices = 20000;
 };
 
 struct ChartUntangleStats {
-  int flipped_before = 0;    ///< flipped (or zero-area) image triangles before
-  int flipped_after = 0;     ///< ... after
-  int clusters = 0;          ///< cluster charts tried, over all attempts
-  int accepted = 0;          ///< ... whose result was kept
-  int skipped_not_disk = 0;  ///< ... skipped because the target region was not a disk
-  int stuck_in_chart = 0;    ///< ... whose chart triangulation could not be untangled
-  int worse_in_3d = 0;       ///< ... untangled in the chart but not fewer flips on the surface
-  int moved_too_far = 0;     ///< ... fewer flips, but a vertex moved further than max_move
-  int moved_vertices = 0;    ///< vertices whose image changed
+  int flipped_before = 0;         ///< flipped (or zero-area) image triangles before
+  int flipped_after = 0;          ///< ... after
+  int clusters = 0;               ///< cluster charts tried, over all attempts
+  int accepted = 0;               ///< ... whose result was kept
+  int skipped_not_disk = 0;       ///< ... skipped because the target region was not a disk
+  int stuck_in_chart = 0;         ///< ... whose chart triangulation could not be untangled
+  int worse_in_3d = 0;            ///< ... untangled in the chart but not fewer flips on the surface
+  int moved_too_far = 0;          ///< ... fewer flips, but a vertex moved further than max_move
+  int moved_vertices = 0;         ///< vertices whose image changed
+  long long work = 0;             ///< work spent (see ChartUntangleOptions::work_budget)
+  bool budget_exhausted = false;  ///< stopped because the work budget was spent
 };
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh

@@ -190,6 +190,8 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
       st.chart.worse_in_3d += again.worse_in_3d;
       st.chart.moved_too_far += again.moved_too_far;
       st.chart.flipped_after = again.flipped_after;
+      st.chart.work += again.work;
+      st.chart.budget_exhausted = st.chart.budget_exhausted || again.budget_exhausted;
     }
     st.flipped_after = count_flips(source, images, tree, target_normals, &flags);
     for (int v = 0; v < nv; ++v)

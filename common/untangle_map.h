@@ -48,7 +48,7 @@ struct UntangleOptions {
   /// Work budget: flip tests (one closest-point query each) per vertex, over the whole
   /// step; when it is spent the step stops with the best state so far. Bounds the time on maps
   /// with many folds (measured about 0.3 us per test).
-  int query_budget = 200;
+  int query_budget = 100;
   /// ... per vertex of the larger mesh, and at least this many in all.
   long long min_query_budget = 2000000;
   /// Stop after this many rounds without a new lowest flip count.

@@ -54,6 +54,8 @@ int main(int argc, char** argv) {
                   "kernel shrink: least new triangle height / link edge");
   stage.add_param("--chart-tutte-sweeps", opt.untangle.chart.tutte_sweeps,
                   "Gauss-Seidel sweeps of a chart's Tutte re-solve");
+  stage.add_param("--chart-budget", opt.untangle.chart.work_budget,
+                  "chart work budget (kernel computations per vertex of the larger mesh)");
   stage.add_param("--chart-max-move", opt.untangle.chart.max_move,
                   "reject a chart that moves an image further (mean target edges)");
   stage.add_param("--chart-max-cluster", opt.untangle.chart.max_cluster_vertices,
@@ -82,7 +84,8 @@ int main(int argc, char** argv) {
              " cluster charts kept, " + std::to_string(ch.skipped_not_disk) + " not disks, " +
              std::to_string(ch.stuck_in_chart) + " stuck in the chart, " +
              std::to_string(ch.worse_in_3d) + " not better on the surface, " +
-             std::to_string(ch.moved_too_far) + " moving an image too far");
+             std::to_string(ch.moved_too_far) + " moving an image too far; work " +
+             std::to_string(ch.work) + (ch.budget_exhausted ? ", budget spent" : ""));
     log_info("reproject: untangling: " + std::to_string(r.untangle.flipped_before) +
              " flipped image triangles -> " + std::to_string(r.untangle.flipped_after) + " in " +
              std::to_string(r.untangle.rounds) + " rounds, " +

@@ -53,6 +53,7 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
               {"max_move", o.untangle.chart.max_move},
               {"growth_steps", o.untangle.chart.growth_steps},
               {"tutte_sweeps", o.untangle.chart.tutte_sweeps},
+              {"work_budget", o.untangle.chart.work_budget},
               {"relocation_passes", o.untangle.chart.relocation_passes},
               {"max_cluster_vertices", o.untangle.chart.max_cluster_vertices}}}}}};
 }
