@@ -211,6 +211,17 @@ for n in names:
     cells_e2e.append("%.2f" % statistics.median(totals[n]) if n in totals else "—")
 emit("| **total (sum of stage medians)** | %s |" % " | ".join("**%s**" % c for c in cells_sum))
 emit("| total, median of per-run totals | %s |" % " | ".join(cells_e2e))
+# What `make -j2` waits for: the two skeletons run side by side, everything else in sequence.
+cells_cp = []
+for n in names:
+    meds = {s: med(n, s)[0] for s in pipeline_stages}
+    if all(t is not None for t in meds.values()):
+        skel = [t for s, t in meds.items() if s.startswith("skeletonize")]
+        rest = [t for s, t in meds.items() if not s.startswith("skeletonize")]
+        cells_cp.append("%.2f" % ((max(skel) if skel else 0.0) + sum(rest)))
+    else:
+        cells_cp.append("—")
+emit("| critical path with `make -j2` (skeletons in parallel) | %s |" % " | ".join(cells_cp))
 emit("| peak RSS of any stage [MB] | %s |" % " | ".join(cells_peak))
 emit()
 # Growth relative to the first (smallest) pair that completed.
