@@ -420,6 +420,81 @@ TEST(Finalize, StraightensExcursions) {
   EXPECT_GT(s_off.branches[0].length, 2.5) << "without the step the excursion stays";
 }
 
+// A straight raw skeleton along the capsule axis (nodes 0..20 at x = -1 + 0.1 k) whose
+// vertex-to-node record has drifted along the branch: every vertex is owned by its nearest node,
+// except those nearest to nodes 6..12 (x in [-0.45, 0.25]), which are owned by the node 0.5
+// further toward +X (5 segments, beyond the default projection window of 3). MCF collapses do
+// this on real limbs (a TOSCA cat's tail: vertices at its root owned by nodes near its middle,
+// 0.2 D away), and the segmentation then cuts the limb at a different depth on each mesh.
+RawSkeleton drifted_capsule_record(const Mesh& m) {
+  RawSkeleton raw;
+  for (int k = 0; k <= 20; ++k) raw.node_positions.push_back(Eigen::Vector3d(-1.0 + 0.1 * k, 0, 0));
+  for (int k = 0; k < 20; ++k) raw.edges.push_back({k, k + 1});
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    const double x = std::clamp(m.V(i, 0), -1.0, 1.0);
+    int k = static_cast<int>(std::lround((x + 1.0) / 0.1));
+    if (k >= 6 && k <= 12) k += 5;
+    raw.vertex_node.push_back(k);
+  }
+  return raw;
+}
+
+// Largest distance along the axis between a vertex's coordinate point and its foot on the axis,
+// over the cylinder (|x| <= 0.9; on the caps the coordinate smoothing blends the clamped feet).
+double worst_axis_offset(const Mesh& m, const Skeleton& s) {
+  double worst = 0;
+  for (int i = 0; i < m.num_vertices(); ++i) {
+    if (std::abs(m.V(i, 0)) > 0.9) continue;
+    worst = std::max(worst, std::abs(s.vertex_coord[static_cast<size_t>(i)].point.x() - m.V(i, 0)));
+  }
+  return worst;
+}
+
+TEST(Finalize, CoordinatesFollowTheGeometryWhereTheRecordDrifted) {
+  const Mesh& m = capsule().mesh;
+  const Skeleton s = finalize_skeleton(m, drifted_capsule_record(m));
+  check_invariants(m, s, "capsule with a drifted record");
+  ASSERT_EQ(s.branches.size(), 1u) << "one branch";
+  EXPECT_NEAR(s.branches[0].length, 2.0, 1e-9) << "the branch should be the straight axis";
+  // The drifted vertices sit up to 0.5 from the nodes that own them; their coordinates must
+  // still be their own cross-section of the axis (up to the coordinate smoothing).
+  EXPECT_LT(worst_axis_offset(m, s), 0.03)
+      << "the continuous coordinate follows the drifted record instead of the geometry";
+}
+
+TEST(Finalize, ProjectionOptions) {
+  const Mesh& m = capsule().mesh;
+  const RawSkeleton raw = drifted_capsule_record(m);
+  FinalizeStats st;
+  const Skeleton s = finalize_skeleton(m, raw, FinalizeOptions(), &st);
+  EXPECT_GT(st.reprojected_vertices, 0) << "the drifted vertices should be counted";
+  // "window" keeps the method's record: the drifted vertices stay near the nodes that own them.
+  FinalizeOptions window;
+  window.projection = "window";
+  FinalizeStats st_w;
+  const Skeleton s_w = finalize_skeleton(m, raw, window, &st_w);
+  check_invariants(m, s_w, "capsule with a drifted record, window projection");
+  EXPECT_EQ(st_w.reprojected_vertices, 0) << "window projection reprojects nothing";
+  EXPECT_GT(worst_axis_offset(m, s_w), 0.15) << "window projection should follow the record";
+  // On an honest record both agree.
+  RawSkeleton honest = raw;
+  for (int i = 0; i < m.num_vertices(); ++i)
+    honest.vertex_node[static_cast<size_t>(i)] =
+        static_cast<int>(std::lround((std::clamp(m.V(i, 0), -1.0, 1.0) + 1.0) / 0.1));
+  FinalizeStats st_h;
+  const Skeleton a = finalize_skeleton(m, honest, FinalizeOptions(), &st_h);
+  const Skeleton b = finalize_skeleton(m, honest, window);
+  double diff = 0;
+  for (int i = 0; i < m.num_vertices(); ++i)
+    diff = std::max(diff, std::abs(a.vertex_coord[static_cast<size_t>(i)].t -
+                                   b.vertex_coord[static_cast<size_t>(i)].t));
+  EXPECT_LT(diff, 1e-12) << "visible and window projections differ on an honest record";
+  EXPECT_EQ(st_h.reprojected_vertices, 0) << "nothing to reproject on an honest record";
+  FinalizeOptions bad;
+  bad.projection = "nearest";
+  EXPECT_THROW(finalize_skeleton(m, raw, bad), InvalidInputError) << "unknown projection";
+}
+
 // ---------------------------------------------------------------------------------------------
 TEST(Skeletonize, SmallExamples) {
   struct Case {

@@ -256,6 +256,18 @@ class Finalizer {
       for (int k = 0; k < 3; ++k)
         total += (mesh.V.row(mesh.F(f, k)) - mesh.V.row(mesh.F(f, (k + 1) % 3))).norm();
     margin_ = mesh.num_faces() > 0 ? 0.05 * total / (3.0 * mesh.num_faces()) : 0.0;
+    // Area-weighted vertex normals (outward for an outward-oriented mesh).
+    normal_ = Eigen::MatrixXd::Zero(mesh.num_vertices(), 3);
+    for (int f = 0; f < mesh.num_faces(); ++f) {
+      const Vec3 a = mesh.V.row(mesh.F(f, 0)), b = mesh.V.row(mesh.F(f, 1)),
+                 c = mesh.V.row(mesh.F(f, 2));
+      const Vec3 n = (b - a).cross(c - a);
+      for (int k = 0; k < 3; ++k) normal_.row(mesh.F(f, k)) += n.transpose();
+    }
+    for (Eigen::Index v = 0; v < normal_.rows(); ++v) {
+      const double l = normal_.row(v).norm();
+      if (l > 0) normal_.row(v) /= l;
+    }
   }
 
   // Inside and not within a small fraction of an edge length of the surface (a point on the
@@ -566,16 +578,36 @@ class Finalizer {
     return relabelled;
   }
 
+  // True if surface vertex i sees the point q: the segment from q to a point just beneath the
+  // vertex (two margins inward along its normal, so that the ray neither grazes the vertex's own
+  // faces nor depends on how a tessellated convex patch bends) crosses no face.
+  bool sees(int i, const Vec3& q) const {
+    const Vec3 p = mesh_.V.row(i).transpose() - 2 * margin_ * normal_.row(i).transpose();
+    Vec3 d = p - q;
+    const double len = d.norm();
+    if (!(len > 0)) return true;
+    d /= len;
+    return !(bvh_.first_hit(q, d, 0.0) < len);
+  }
+
   // Continuous coordinate of every vertex on its branch: its position projected on the branch
-  // polyline near its node, then smoothed over the branch region.
-  void coordinates(Skeleton& s) const {
+  // polyline (see FinalizeOptions::projection), then smoothed over the branch region. Returns the
+  // number of vertices whose coordinate lies outside the window around their node.
+  int coordinates(Skeleton& s) const {
     const int nv = mesh_.num_vertices();
+    const bool visible = opt_.projection == "visible";
     // Index of each node in each branch it belongs to.
     std::vector<std::vector<std::pair<int, int>>> where(s.nodes.size());
     for (const SkeletonBranch& b : s.branches)
       for (size_t k = 0; k < b.nodes.size(); ++k)
         where[static_cast<size_t>(b.nodes[k])].push_back({b.id, static_cast<int>(k)});
     std::vector<double> t0(static_cast<size_t>(nv), 0.0);
+    int reprojected = 0;
+    struct Foot {
+      double d2, t;
+      Vec3 q;
+    };
+    std::vector<Foot> foot, candidates;
     for (int i = 0; i < nv; ++i) {
       const int bid = s.vertex_branch[static_cast<size_t>(i)];
       const SkeletonBranch& b = s.branches[static_cast<size_t>(bid)];
@@ -591,22 +623,53 @@ class Finalizer {
         continue;
       }
       const int last = static_cast<int>(b.nodes.size()) - 1;
-      const int lo = std::max(0, k - opt_.projection_window);
-      const int hi = std::min(last, k + opt_.projection_window);
       const Vec3 p = mesh_.V.row(i).transpose();
-      double best_d = std::numeric_limits<double>::infinity(),
-             best_t = b.arc[static_cast<size_t>(k)];
-      for (int j = lo; j < hi; ++j) {
+      // The foot of p on every segment of the branch.
+      foot.resize(static_cast<size_t>(last));
+      for (int j = 0; j < last; ++j) {
         const Vec3 a = s.nodes[static_cast<size_t>(b.nodes[static_cast<size_t>(j)])].position;
         const Vec3 c = s.nodes[static_cast<size_t>(b.nodes[static_cast<size_t>(j) + 1])].position;
         const Vec3 ac = c - a;
         const double l2 = ac.squaredNorm();
         const double u = l2 > 0 ? std::clamp((p - a).dot(ac) / l2, 0.0, 1.0) : 0.0;
-        const double d = (a + u * ac - p).squaredNorm();
-        if (d < best_d) {
-          best_d = d;
-          best_t = b.arc[static_cast<size_t>(j)] +
-                   u * (b.arc[static_cast<size_t>(j) + 1] - b.arc[static_cast<size_t>(j)]);
+        const Vec3 q = a + u * ac;
+        foot[static_cast<size_t>(j)] = {
+            (q - p).squaredNorm(),
+            b.arc[static_cast<size_t>(j)] +
+                u * (b.arc[static_cast<size_t>(j) + 1] - b.arc[static_cast<size_t>(j)]),
+            q};
+      }
+      // The method's record: the nearest foot within the window around the vertex's node.
+      const int lo = std::max(0, k - opt_.projection_window);
+      const int hi = std::min(last, k + opt_.projection_window);
+      double best_d = std::numeric_limits<double>::infinity(),
+             best_t = b.arc[static_cast<size_t>(k)];
+      for (int j = lo; j < hi; ++j)
+        if (foot[static_cast<size_t>(j)].d2 < best_d) {
+          best_d = foot[static_cast<size_t>(j)].d2;
+          best_t = foot[static_cast<size_t>(j)].t;
+        }
+      if (visible) {
+        // The geometry: the nearest visible foot among the local minima of the distance along
+        // the whole branch (a few, nearest first).
+        candidates.clear();
+        for (int j = 0; j < last; ++j) {
+          const double d = foot[static_cast<size_t>(j)].d2;
+          if ((j == 0 || d <= foot[static_cast<size_t>(j) - 1].d2) &&
+              (j + 1 == last || d <= foot[static_cast<size_t>(j) + 1].d2))
+            candidates.push_back(foot[static_cast<size_t>(j)]);
+        }
+        std::sort(candidates.begin(), candidates.end(), [](const Foot& x, const Foot& y) {
+          return x.d2 < y.d2 || (x.d2 == y.d2 && x.t < y.t);
+        });
+        const size_t tries = std::min<size_t>(candidates.size(), 6);
+        for (size_t c = 0; c < tries; ++c) {
+          // Within the window already: the record agrees with the geometry.
+          if (candidates[c].d2 >= best_d) break;
+          if (!sees(i, candidates[c].q)) continue;
+          best_t = candidates[c].t;
+          ++reprojected;
+          break;
         }
       }
       t0[static_cast<size_t>(i)] = best_t;
@@ -637,6 +700,7 @@ class Finalizer {
       c.point = s.point_at(c.branch, c.t);
       s.vertex_coord[static_cast<size_t>(i)] = c;
     }
+    return reprojected;
   }
 
  private:
@@ -645,6 +709,7 @@ class Finalizer {
   TriangleBvh bvh_;
   Adjacency adj_;
   Eigen::VectorXd area_;
+  Eigen::MatrixXd normal_;  // per vertex, unit (zero where undefined)
   double margin_ = 0;
 };
 
@@ -726,6 +791,9 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
       throw AlgorithmError("finalize_skeleton: edge node out of range");
   for (const auto& p : raw.node_positions)
     if (!p.allFinite()) throw AlgorithmError("finalize_skeleton: non-finite node position");
+  if (opt.projection != "visible" && opt.projection != "window")
+    throw InvalidInputError("finalize options",
+                            "projection must be visible or window, not '" + opt.projection + "'");
   FinalizeStats st;
   st.raw_nodes = nn;
 
@@ -782,7 +850,7 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
     s.vertex_node[static_cast<size_t>(i)] =
         view.from_graph[static_cast<size_t>(g.vnode[static_cast<size_t>(i)])];
   s.vertex_branch = vbranch;
-  fin.coordinates(s);
+  st.reprojected_vertices = fin.coordinates(s);
   for (auto& n : s.nodes) {
     double sum = 0;
     for (int v : n.vertices) sum += (mesh.V.row(v).transpose() - n.position).norm();
@@ -798,7 +866,8 @@ Skeleton finalize_skeleton(const Mesh& mesh, const RawSkeleton& raw, const Final
        << st.removed_empty_nodes << " empty nodes, pruned " << st.pruned_branches
        << " branches, relabelled " << st.relabelled_vertices << " vertices, cut "
        << st.removed_cycle_edges << " cycle edges, moved " << st.nodes_moved_inside
-       << " nodes inside, straightened " << st.excursion_nodes << " excursion nodes";
+       << " nodes inside, straightened " << st.excursion_nodes << " excursion nodes, reprojected "
+       << st.reprojected_vertices << " vertex coordinates";
     log_verbose(os.str());
   }
   if (stats) *stats = st;

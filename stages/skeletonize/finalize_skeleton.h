@@ -36,15 +36,23 @@ struct FinalizeOptions {
   /// times the branch's median step, whose bracketing nodes are close to each other (the curve
   /// ran out along a collapsed sheet and back), is straightened between its brackets. 0: off.
   double excursion_jump_ratio = 8.0;
+  /// Continuous coordinate of a vertex on its branch. "visible": the nearest point of the whole
+  /// branch polyline that the vertex sees (the straight segment between them stays inside the
+  /// surface), so the coordinate follows the geometry even where the method's vertex-to-node
+  /// record has drifted along a limb (MCF collapses can hand a limb's surface to nodes far
+  /// toward its tip, e.g. a TOSCA cat's tail: vertices at its root owned by nodes near its
+  /// middle); falls back to "window" when no candidate is visible. "window": the nearest point
+  /// within projection_window segments of the vertex's node (the method's record).
+  std::string projection = "visible";
   /// Half-width, in branch segments, of the window around a vertex's node on which its position
-  /// is projected for the continuous coordinate.
+  /// is projected for the continuous coordinate (projection "window", and the fallback).
   int projection_window = 3;
   /// Jacobi iterations smoothing the arc-length coordinate over each branch region.
   int coordinate_smoothing = 4;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(FinalizeOptions, prune_length_ratio, prune_min_slenderness,
                                    prune_vertex_fraction, prune_min_vertices, centring, excursion_jump_ratio,
-                                   projection_window, coordinate_smoothing)
+                                   projection, projection_window, coordinate_smoothing)
 
 /// What finalize did (for logs and tests).
 struct FinalizeStats {
@@ -55,6 +63,9 @@ struct FinalizeStats {
   int removed_cycle_edges = 0;
   int nodes_moved_inside = 0;  ///< node placements that were outside the surface, moved in
   int excursion_nodes = 0;     ///< nodes of branch excursions straightened
+  /// Vertices whose "visible" coordinate lies outside the window around their node (the
+  /// method's vertex-to-node record was off along the branch there).
+  int reprojected_vertices = 0;
   int nodes_outside = 0;       ///< nodes every inside candidate failed for (should be 0)
 };
 

@@ -69,6 +69,9 @@ int main(int argc, char** argv) {
   app.add_param("--excursion-jump-ratio", f.excursion_jump_ratio,
                 "Straighten branch excursions entered and left by steps this many times the "
                 "branch's median step (0: off)");
+  app.add_param("--projection", f.projection,
+                "Continuous coordinate: visible (nearest point of the vertex's branch it sees) or "
+                "window (nearest point near the vertex's node)");
   app.add_param("--projection-window", f.projection_window,
                 "Half-width (segments) of the window for the continuous coordinate projection");
   app.add_param("--coordinate-smoothing", f.coordinate_smoothing,
@@ -79,6 +82,8 @@ int main(int argc, char** argv) {
       throw UsageError("--method must be mcf or levelset, not '" + o.method + "'");
     if (!skeletonize_method_available(o.method))
       throw UsageError("method '" + o.method + "' not available in this build");
+    if (f.projection != "visible" && f.projection != "window")
+      throw UsageError("--projection must be visible or window, not '" + f.projection + "'");
     LoadedMesh loaded = load_mesh(mesh_path, MeshLoadOptions());
     if (loaded.report.changed()) log_info(mesh_path + ": " + loaded.report.summary());
     Skeleton s = run_skeletonize(o, loaded.mesh);
