@@ -128,6 +128,24 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
         cands.push_back({(p - avg).squaredNorm(), g, b, p});
       }
     }
+    // Fine candidates where the vertex's image edges are shorter than the target's mean edge:
+    // short moves along the surface toward each neighbour's image and toward the average (such
+    // small image triangles need steps below a target face).
+    if (options.fine_candidates && deg > 0 && reach / deg < target_edge) {
+      auto add_toward = [&](const Eigen::Vector3d& q) {
+        const ClosestPoint cp = tree.closest_point(q, img.face);
+        ++*queries;
+        if (cp.face >= 0)
+          cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
+      };
+      for (double t : {0.25, 0.5, 0.75}) add_toward(img.point + t * (avg - img.point));
+      for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
+        for (double t : {0.15, 0.35}) {
+          const Eigen::Vector3d& nb =
+              images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+          add_toward(img.point + t * (nb - img.point));
+        }
+    }
     std::stable_sort(cands.begin(), cands.end(),
                      [](const Candidate& a, const Candidate& b) { return a.dist < b.dist; });
     ClosestPoint best = img;

@@ -43,6 +43,9 @@ struct UntangleOptions {
   /// ... more where the vertex's image edges are longer than the target's mean edge (a coarse
   /// source on a fine target): as many rings as its mean image edge spans, up to this.
   int max_search_rings = 6;
+  /// Where a vertex's image edges are shorter than the target's mean edge, also try short moves
+  /// toward each neighbour's image and toward the average (steps below a target face).
+  bool fine_candidates = true;
   /// Relocation candidates evaluated per vertex (the nearest to the neighbours' average).
   int max_candidates = 96;
   /// Work budget: flip tests (one closest-point query each) per vertex, over the whole

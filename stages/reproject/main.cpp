@@ -36,6 +36,8 @@ int main(int argc, char** argv) {
   stage.add_param(
       "--untangle-candidates", opt.untangle.max_candidates,
       "relocation candidates evaluated per vertex (nearest to the neighbours' average)");
+  stage.add_param("--untangle-fine", opt.untangle.fine_candidates,
+                  "also relocate by short moves toward the neighbours' images");
   stage.add_param("--untangle-budget", opt.untangle.query_budget,
                   "flip tests per source vertex the untangling may spend in total");
   stage.add_param("--untangle-patience", opt.untangle.patience,

@@ -43,6 +43,7 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
             {"patience", o.untangle.patience},
             {"max_candidates", o.untangle.max_candidates},
             {"query_budget", o.untangle.query_budget},
+            {"fine_candidates", o.untangle.fine_candidates},
             {"chart",
              {{"attempts", o.untangle.chart.attempts},
               {"rings", o.untangle.chart.rings},
