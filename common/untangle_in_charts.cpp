@@ -166,15 +166,7 @@ class ChartUntangler {
       const int rings = opt_.rings + attempt * opt_.ring_step;
       for (int r = 0; r < rings; ++r) {
         std::vector<int> next;
-        for (int v : frontier)
-          for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
-               ++e) {
-            const int u = w_.neighbor[static_cast<size_t>(e)];
-            if (free_mark[static_cast<size_t>(u)] != attempt) {
-              free_mark[static_cast<size_t>(u)] = attempt;
-              next.push_back(u);
-            }
-          }
+        append_unmarked_neighbours(frontier, 0, frontier.size(), free_mark, attempt, &next);
         frontier.swap(next);
       }
       // Clusters: connected components of the free vertices, in ascending order of their
@@ -381,21 +373,30 @@ class ChartUntangler {
     return result;
   }
 
+  // Appends to *out every neighbour (source one-ring) of the vertices from[begin, end) whose mark
+  // is not `stamp`, marking it.
+  void append_unmarked_neighbours(const std::vector<int>& from, size_t begin, size_t end,
+                                  std::vector<int>& marks, int stamp, std::vector<int>* out) const {
+    for (size_t i = begin; i < end; ++i) {
+      const int v = from[i];
+      for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
+           ++e) {
+        const int u = w_.neighbor[static_cast<size_t>(e)];
+        if (marks[static_cast<size_t>(u)] != stamp) {
+          marks[static_cast<size_t>(u)] = stamp;
+          out->push_back(u);
+        }
+      }
+    }
+  }
+
   // all_ = the free vertices, then their fixed ring; slot_ indexes it; faces_ = the source
   // faces around the free vertices. Returns the number of free vertices.
   int set_free(const std::vector<int>& free_vertices) {
     ++vstamp_;
     for (int v : free_vertices) vmark_[static_cast<size_t>(v)] = vstamp_;
     all_ = free_vertices;
-    for (int v : free_vertices)
-      for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
-           ++e) {
-        const int u = w_.neighbor[static_cast<size_t>(e)];
-        if (vmark_[static_cast<size_t>(u)] != vstamp_) {
-          vmark_[static_cast<size_t>(u)] = vstamp_;
-          all_.push_back(u);
-        }
-      }
+    append_unmarked_neighbours(free_vertices, 0, free_vertices.size(), vmark_, vstamp_, &all_);
     for (size_t i = 0; i < all_.size(); ++i)
       slot_[static_cast<size_t>(all_[i])] = static_cast<int>(i);
     ++sstamp_;
