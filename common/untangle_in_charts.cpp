@@ -374,20 +374,26 @@ class ChartUntangler {
   }
 
   // Appends to *out every neighbour (source one-ring) of the vertices from[begin, end) whose mark
-  // is not `stamp`, marking it.
+  // is not `stamp` and that `accept` takes, marking it.
+  template <class Accept>
   void append_unmarked_neighbours(const std::vector<int>& from, size_t begin, size_t end,
-                                  std::vector<int>& marks, int stamp, std::vector<int>* out) const {
+                                  std::vector<int>& marks, int stamp, std::vector<int>* out,
+                                  Accept accept) const {
     for (size_t i = begin; i < end; ++i) {
       const int v = from[i];
       for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
            ++e) {
         const int u = w_.neighbor[static_cast<size_t>(e)];
-        if (marks[static_cast<size_t>(u)] != stamp) {
+        if (marks[static_cast<size_t>(u)] != stamp && accept(u)) {
           marks[static_cast<size_t>(u)] = stamp;
           out->push_back(u);
         }
       }
     }
+  }
+  void append_unmarked_neighbours(const std::vector<int>& from, size_t begin, size_t end,
+                                  std::vector<int>& marks, int stamp, std::vector<int>* out) const {
+    append_unmarked_neighbours(from, begin, end, marks, stamp, out, [](int) { return true; });
   }
 
   // all_ = the free vertices, then their fixed ring; slot_ indexes it; faces_ = the source
@@ -436,18 +442,8 @@ class ChartUntangler {
         grown.push_back(v);
       }
     if (grown.empty()) return num_free;
-    const size_t n_grown = grown.size();
-    for (size_t i = 0; i < n_grown; ++i) {
-      const int v = grown[i];
-      for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
-           ++e) {
-        const int u = w_.neighbor[static_cast<size_t>(e)];
-        if (vmark_[static_cast<size_t>(u)] != vstamp_ && ring_in_domain(u)) {
-          vmark_[static_cast<size_t>(u)] = vstamp_;
-          grown.push_back(u);
-        }
-      }
-    }
+    append_unmarked_neighbours(grown, 0, grown.size(), vmark_, vstamp_, &grown,
+                               [&](int u) { return ring_in_domain(u); });
     free_vertices.insert(free_vertices.end(), grown.begin(), grown.end());
     std::sort(free_vertices.begin(), free_vertices.end());
     clear_free();
@@ -487,17 +483,8 @@ class ChartUntangler {
         domain.push_back(v);
       }
     const size_t cap = 4 * all_.size() + 256;
-    for (size_t q = 0; q < domain.size() && domain.size() < cap; ++q) {
-      const int v = domain[q];
-      for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
-           ++e) {
-        const int u = w_.neighbor[static_cast<size_t>(e)];
-        if (dmark_[static_cast<size_t>(u)] != dstamp_ && in_chart(u)) {
-          dmark_[static_cast<size_t>(u)] = dstamp_;
-          domain.push_back(u);
-        }
-      }
-    }
+    for (size_t q = 0; q < domain.size() && domain.size() < cap; ++q)
+      append_unmarked_neighbours(domain, q, q + 1, dmark_, dstamp_, &domain, in_chart);
     std::vector<int> added;
     ++sstamp_;
     for (int v : domain)
@@ -542,14 +529,12 @@ class ChartUntangler {
       if (!disk) release_chart(global_vertex);
     }
     if (!disk) return -1;
-    const int result = untangle_in_chart(local, loop, global_vertex, num_free);
+    const int result = untangle_in_chart(local, loop, num_free);
     release_chart(global_vertex);
     return result;
   }
 
-  int untangle_in_chart(const Mesh& local, const std::vector<int>& loop,
-                        const std::vector<int>& global_vertex, int num_free) {
-    (void)global_vertex;
+  int untangle_in_chart(const Mesh& local, const std::vector<int>& loop, int num_free) {
     const int n = local.num_vertices();
     // Flatten the region onto the unit disk.
     Eigen::MatrixXd loop_points(static_cast<Eigen::Index>(loop.size()), 3);
