@@ -38,29 +38,53 @@ enum class DiskSolverKind {
   /// Restarted GMRES(20) warm-started from the current positions, right-preconditioned by the
   /// SparseLU factor of an earlier system; the factor is refreshed by the rule of
   /// `refresh_cost` / `refresh_iterations`, or when a solve fails. Converged to `tolerance`.
-  /// The default: the least work in the measurements (see stages/relax/relax.h).
+  /// (The default of embed and relax before kLdu / kGmresStaleLdu.)
   kGmresStaleLU,
   /// The same with BiCGSTAB (two preconditioner solves per step).
   kBiCGSTABStaleLU,
   /// GMRES preconditioned by a SimplicialLDLT (AMD) factor of the symmetric part (A + A^T)/2
   /// (a cheaper factor, but a poor preconditioner for these systems: many more steps).
   kGmresStaleLDLT,
+  /// Exact: A = P^T L D U P without pivoting, P a minimum-degree (AMD) ordering of the
+  /// (symmetric) pattern, supernodal, symbolic analysis once, numeric refactorisation every
+  /// solve. No pivoting is needed: A (rows scaled to a unit diagonal, non-positive off-diagonal
+  /// entries, row sums >= 0 and > 0 next to the boundary) is a nonsingular M-matrix, so
+  /// Gaussian elimination in any symmetric order has positive pivots and keeps the rows
+  /// diagonally dominant (bounded growth). L and U^T share the Cholesky pattern of the
+  /// ordering, so the fill is that of a Cholesky factor, and the dense panels make both the
+  /// factorization and the solves much faster than SparseLU's (COLAMD, row pivoting). Falls
+  /// back to SparseLU if a pivot is not positive (round-off). The default of embed.
+  kLdu,
+  /// Restarted GMRES(20) like kGmresStaleLU, preconditioned by a stale kLdu factor (single
+  /// precision with `single_precision_preconditioner`); the two coordinates' GMRES run in
+  /// lockstep and share one pass over the factor per step. The default of relax.
+  kGmresStaleLdu,
 };
 
-/// Parses "lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt". Throws UsageError otherwise.
+/// Parses "lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt", "ldu", "gmres-ldu". Throws UsageError
+/// otherwise.
 DiskSolverKind disk_solver_kind_from_string(const std::string& name);
 std::string to_string(DiskSolverKind kind);
 
 struct DiskSolverOptions {
-  DiskSolverKind kind = DiskSolverKind::kGmresStaleLU;
+  DiskSolverKind kind = DiskSolverKind::kGmresStaleLdu;
   /// Relative residual |b - A u| / |b| at which an iterative solve stops (checked on the true
   /// residual).
   double tolerance = 1e-10;
   /// Iterative kinds: the cost of a refactorisation in preconditioner solves (measured: a
   /// SparseLU factorization of these systems costs 30-40 of its triangular solves at 4k-9k
   /// unknowns). The factor is refreshed when the last solve took more preconditioner solves
-  /// than the average since the last refresh, this cost included.
-  double refresh_cost = 32;
+  /// than the average since the last refresh, this cost included. 0 (the default): 32 for the
+  /// SparseLU and LDLT kinds; for kGmresStaleLdu the ratio of the factorization's to one
+  /// solve's operation counts times `ldu_refresh_scale` (known after the symbolic analysis,
+  /// so deterministic).
+  double refresh_cost = 0;
+  /// kGmresStaleLdu with refresh_cost 0: the refactorisation cost is this times the ratio of
+  /// the factorization's operation count to one solve's (the dense panel updates run at
+  /// several times the speed per operation of the memory-bound solves). 0.5: the least CPU
+  /// time among 0.25, 0.5, 1 and 2 on the 111k-vertex subdivided cat pair (1 thread, 2 runs
+  /// each: 8.6, 8.3, 9.3, 10.5 s).
+  double ldu_refresh_scale = 0.5;
   /// Iterative kinds: refactorise anyway when a coordinate needed more steps than this.
   int refresh_iterations = 20;
   /// Iterative kinds: give up (refactorise, retry, then solve directly with LU) after this
@@ -76,6 +100,10 @@ struct DiskSolverOptions {
 struct DiskSolverStats {
   int solves = 0;
   int factorizations = 0;
+  /// LDU kinds: nonzeros of L (strictly lower; U has as many), operation counts of one
+  /// numeric factorization and of one solve.
+  long long factor_nonzeros = 0;
+  double factor_operations = 0, solve_operations = 0;
   int iterations = 0;  ///< Krylov steps over all solves and both coordinates
   int direct_fallbacks = 0;
   long long preconditioner_applications = 0;
@@ -106,10 +134,18 @@ class DiskSolver {
  private:
   void assemble(const EdgeWeights& weights, const Eigen::MatrixXd& uv);
   void factorize();
-  bool iterate(int column, Eigen::VectorXd& x, int* steps);
   bool iterate_bicgstab(int column, Eigen::VectorXd& x, int* steps);
-  bool iterate_gmres(int column, Eigen::VectorXd& x, int* steps);
+  struct Gmres;
+  void gmres_pair(Eigen::VectorXd* x, int* steps, bool* ok, const bool* active);
+  void precondition_pair(const Eigen::VectorXd& r0, const Eigen::VectorXd& r1, Eigen::VectorXd& z0,
+                         Eigen::VectorXd& z1);
   bool uses_ldlt() const { return options_.kind == DiskSolverKind::kGmresStaleLDLT; }
+  bool uses_ldu() const {
+    return options_.kind == DiskSolverKind::kLdu || options_.kind == DiskSolverKind::kGmresStaleLdu;
+  }
+  double refresh_cost() const;
+  // Exact solve of both columns of b_ with a fresh factor (kSparseLU, kLdu).
+  Eigen::MatrixXd direct_solve();
   Eigen::VectorXd precondition(const Eigen::VectorXd& r);
 
   DiskSolverOptions options_;
@@ -122,6 +158,7 @@ class DiskSolver {
   Eigen::SparseMatrix<double> A_;     // column-major
   Eigen::SparseMatrix<double> S_;     // symmetric part (LDLT kind)
   Eigen::MatrixXd b_;                 // #interior by 2
+  Eigen::MatrixXd gmres_V_[2], gmres_Z_[2];  // GMRES workspace per column
   std::unique_ptr<Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>>> lu_;
   // Single-precision copy and factor (the preconditioner of the iterative LU kinds).
   Eigen::SparseMatrix<float> Af_;
@@ -129,6 +166,8 @@ class DiskSolver {
   bool single_ = false;
   struct Ldlt;
   std::unique_ptr<Ldlt> ldlt_;
+  struct Ldu;
+  std::unique_ptr<Ldu> ldu_;
   bool analysed_ = false;
   bool have_factor_ = false;
   int last_steps_ = 0;  // preconditioner solves of the last solve (both columns)

@@ -2,7 +2,9 @@
 # Benchmark of xparam-relax (and xparam-embed). For every mesh pair, the upstream stages
 # (skeletonize, skelmatch, segment) and embed run once; then embed and relax each run RUNS times
 # (default 5). Prints per pair: vertex counts, part pairs, the largest part (source local
-# vertices), and the median wall-clock and CPU (user + system) times of embed and of relax.
+# vertices), the median wall-clock and CPU (user + system) times of embed and of relax, and
+# the largest peak resident memory (MB) of each over the runs; then the load average (other
+# jobs on the machine inflate the wall times).
 # Usage: scripts/bench-relax.sh [--bin DIR] [--runs N] [--threads T] [--solver S] [--keep DIR]
 #                               [SRC.off:TGT.off ...]
 # Default pairs: examples cow:bull, TOSCA wolf0:wolf1, centaur0:centaur1, horse0:horse5 (when
@@ -23,7 +25,7 @@ while [ $# -gt 0 ]; do
     --threads) threads="$2"; shift 2 ;;
     --solver) solver="$2"; shift 2 ;;
     --keep) keep="$2"; shift 2 ;;
-    -h|--help) sed -n 2,11p "$0"; exit 0 ;;
+    -h|--help) sed -n 2,13p "$0"; exit 0 ;;
     *) pairs+=("$1"); shift ;;
   esac
 done
@@ -43,18 +45,20 @@ if [ -n "$keep" ]; then work="$keep"; mkdir -p "$work"; else
 solver_flag=()
 [ -n "$solver" ] && solver_flag=(--solver "$solver")
 median() { printf "%s\n" "$@" | sort -g | awk '{a[NR]=$1} END {m=(NR%2)?a[(NR+1)/2]:(a[NR/2]+a[NR/2+1])/2; printf "%.3f", m}'; }
-# Runs a command RUNS times; sets WALL and CPU to the medians.
+# Runs a command RUNS times; sets WALL and CPU to the medians, RSS to the largest peak [MB].
 timed() {
-  local walls=() cpus=() wall user sys
+  local walls=() cpus=() wall user sys rss
+  RSS=0
   for ((r = 0; r < runs; r++)); do
-    /usr/bin/time -f "%e %U %S" -o "$work/time" "$@"
-    read -r wall user sys < "$work/time"
+    /usr/bin/time -f "%e %U %S %M" -o "$work/.time" "$@"
+    read -r wall user sys rss < "$work/.time"
     walls+=("$wall"); cpus+=("$(awk -v u="$user" -v s="$sys" 'BEGIN {print u + s}')")
+    RSS="$(awk -v a="$RSS" -v b="$rss" 'BEGIN {b /= 1024; print (b > a ? int(b + 0.5) : a)}')"
   done
   WALL="$(median "${walls[@]}")"; CPU="$(median "${cpus[@]}")"
 }
-printf "%-22s %8s %8s %6s %9s %10s %10s %10s %10s\n" pair src_v tgt_v parts max_part \
-  "embed[s]" "embed_cpu" "relax[s]" "relax_cpu"
+printf "%-22s %8s %8s %6s %9s %10s %10s %9s %10s %10s %9s\n" pair src_v tgt_v parts max_part \
+  "embed[s]" "embed_cpu" "embed_MB" "relax[s]" "relax_cpu" "relax_MB"
 for pair in "${pairs[@]}"; do
   S="${pair%%:*}"; T="${pair##*:}"
   name="$(basename "${S%.*}")-$(basename "${T%.*}")"
@@ -69,7 +73,7 @@ for pair in "${pairs[@]}"; do
     --out "$d/parts.json"
   timed "$bin/xparam-embed" "${q[@]}" --threads "$threads" --parts "$d/parts.json" \
     --source-mesh "$S" --target-mesh "$T" --out "$d/embed.json"
-  ew="$WALL"; ec="$CPU"
+  ew="$WALL"; ec="$CPU"; em="$RSS"
   # shellcheck disable=SC2086
   timed "$bin/xparam-relax" "${q[@]}" --threads "$threads" "${solver_flag[@]}" ${RELAX_FLAGS:-} \
     --embedding "$d/embed.json" --parts "$d/parts.json" --source-skel "$d/s.skel.json" \
@@ -81,6 +85,7 @@ e = json.load(open(sys.argv[1]))
 print(e["source_mesh"]["vertices"], e["target_mesh"]["vertices"], len(e["parts"]),
       max(len(p["source"]["vertices"]) for p in e["parts"]))' "$d/embed.json")"
   read -r sv tv np mp <<< "$info"
-  printf "%-22s %8s %8s %6s %9s %10s %10s %10s %10s\n" "$name" "$sv" "$tv" "$np" "$mp" "$ew" "$ec" \
-    "$WALL" "$CPU"
+  printf "%-22s %8s %8s %6s %9s %10s %10s %9s %10s %10s %9s\n" "$name" "$sv" "$tv" "$np" "$mp" \
+    "$ew" "$ec" "$em" "$WALL" "$CPU" "$RSS"
 done
+echo "load average: $(cut -d' ' -f1-3 /proc/loadavg) ($(nproc) cores)"

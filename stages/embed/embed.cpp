@@ -212,16 +212,35 @@ Embedding run_embed(const EmbedOptions& options, const Segmentation& seg, const 
                     &emb.parts[static_cast<size_t>(k)].matching_angles);
     emb.parts[static_cast<size_t>(k)].id = k;
   }
-  parallel_for(2 * np, options.threads, [&](int job) {
+  // Largest disks first (longest processing time first, so that a large side does not start
+  // last and run alone); errors are reported for the lowest job (part, then source before
+  // target) whatever the schedule.
+  std::vector<int> order(static_cast<size_t>(2 * np));
+  for (int j = 0; j < 2 * np; ++j) order[static_cast<size_t>(j)] = j;
+  auto side_size = [&](int job) {
+    const auto& m = job % 2 == 0 ? ms : mt;
+    return m[static_cast<size_t>(job / 2)].num_vertices();
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return side_size(a) > side_size(b); });
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(2 * np));
+  parallel_for(2 * np, options.threads, [&](int idx) {
+    const int job = order[static_cast<size_t>(idx)];
     const int k = job / 2;
     const bool src = job % 2 == 0;
-    const std::string label = "part " + std::to_string(k) + (src ? " source" : " target");
-    EmbeddedSide side = embed_part_side(
-        src ? ms[static_cast<size_t>(k)] : mt[static_cast<size_t>(k)],
-        src ? cs[static_cast<size_t>(k)] : ct[static_cast<size_t>(k)], options, label);
-    (src ? emb.parts[static_cast<size_t>(k)].source : emb.parts[static_cast<size_t>(k)].target) =
-        std::move(side);
+    try {
+      const std::string label = "part " + std::to_string(k) + (src ? " source" : " target");
+      EmbeddedSide side = embed_part_side(
+          src ? ms[static_cast<size_t>(k)] : mt[static_cast<size_t>(k)],
+          src ? cs[static_cast<size_t>(k)] : ct[static_cast<size_t>(k)], options, label);
+      (src ? emb.parts[static_cast<size_t>(k)].source : emb.parts[static_cast<size_t>(k)].target) =
+          std::move(side);
+    } catch (...) {
+      errors[static_cast<size_t>(job)] = std::current_exception();
+    }
   });
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
   for (const auto& p : emb.parts)
     for (int s = 0; s < 2; ++s) {
       const EmbedSideStats& st = s == 0 ? p.source.stats : p.target.stats;

@@ -23,10 +23,14 @@ struct EmbedOptions {
   /// iterations stop after the first one that lowers it by less than this fraction (or one that
   /// does not lower it at all, which is undone), or at the cap. So the stretch never increases.
   double stretch_min_decrease = 0.01;
-  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt"
-  /// (common/disk_embedding.h). gmres-lu: measured on tosca horse0->horse5 (20 disks, 10 YBS
-  /// iterations) 1.36 s CPU against 1.82 s for a fresh LU per solve, positions within 1e-8.
-  std::string solver = "gmres-lu";
+  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt", "ldu" or
+  /// "gmres-ldu" (common/disk_embedding.h). ldu (exact: the supernodal AMD-ordered LDU
+  /// factor, refactorised for every solve): the YBS iterations change the weights too much for
+  /// a stale factor to pay off. CPU time of the whole stage, one thread: tosca horse0->horse5
+  /// 0.54 s against 0.67 s for gmres-ldu and 1.11 s for gmres-lu (the old default); the
+  /// 111k-vertex subdivided cat pair 4.1 s against 4.4 s and 8.2 s; the 210k-vertex subdivided
+  /// david pair (two threads) 12.8 s against 13.3 s and 30.5 s.
+  std::string solver = "ldu";
   /// Worker threads over the part sides (results do not depend on it).
   int threads = 2;
 };
@@ -51,7 +55,9 @@ void matched_circles(const PartMesh& source, const PartMesh& target,
                      Eigen::MatrixXd* target_circle, std::vector<double>* angles);
 
 /// All parts. `parts_file` names parts.json in messages. Throws InvalidInputError when a part
-/// does not fit the meshes, AlgorithmError naming the part when an embedding folds.
+/// does not fit the meshes, AlgorithmError naming the part when an embedding folds (the
+/// lowest part and side when several fail). The sides are embedded on `options.threads`
+/// threads, largest first; the result does not depend on the thread count.
 Embedding run_embed(const EmbedOptions& options, const Segmentation& seg, const Mesh& source,
                     const Mesh& target, const std::string& parts_file);
 

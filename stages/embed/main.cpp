@@ -1,5 +1,7 @@
 // xparam-embed: initial disk embedding of every part pair (thesis §3.4.1).
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "common/cli.h"
 #include "common/disk_embedding.h"
@@ -8,6 +10,7 @@
 #include "common/json_io.h"
 #include "common/load_mesh.h"
 #include "common/log.h"
+#include "common/parallel_for.h"
 #include "common/parts.h"
 #include "stages/embed/embed.h"
 
@@ -31,7 +34,8 @@ int main(int argc, char** argv) {
   app.add_param("--stretch-min-decrease", o.stretch_min_decrease,
                 "Stop the stretch iterations after one that lowers the L2 stretch by less than "
                 "this fraction (one that does not lower it is undone)");
-  app.add_param("--solver", o.solver, "Linear solver: lu, gmres-lu, bicgstab-lu or gmres-ldlt");
+  app.add_param("--solver", o.solver,
+                "Linear solver: ldu (default), gmres-ldu, lu, gmres-lu, bicgstab-lu or gmres-ldlt");
   app.add_param("--threads", o.threads, "Worker threads over the part sides");
 
   return app.run(argc, argv, [&] {
@@ -39,14 +43,26 @@ int main(int argc, char** argv) {
     if (!(o.stretch_min_decrease >= 0)) throw UsageError("--stretch-min-decrease must be >= 0");
     if (o.threads < 1) throw UsageError("--threads must be >= 1");
     disk_solver_kind_from_string(o.solver);
-    json doc = read_json_document(parts_path, "parts", kPartsSchemaMajor);
-    LoadedMesh S = load_mesh(source_path, MeshLoadOptions());
-    LoadedMesh T = load_mesh(target_path, MeshLoadOptions());
+    // The three reads are independent: on o.threads threads; the error of the first failing
+    // one in this order is reported (as if run one after the other).
+    Stopwatch clock;
+    json doc;
+    LoadedMesh S, T;
+    const std::vector<std::function<void()>> reads = {
+        [&] { doc = read_json_document(parts_path, "parts", kPartsSchemaMajor); },
+        [&] { S = load_mesh(source_path, MeshLoadOptions()); },
+        [&] { T = load_mesh(target_path, MeshLoadOptions()); },
+    };
+    parallel_for(static_cast<int>(reads.size()), o.threads,
+                 [&](int k) { reads[static_cast<size_t>(k)](); });
+    const double t_read = clock.seconds();
     require_made_from(doc, parts_path, "source_mesh", source_path, S.sha256);
     require_made_from(doc, parts_path, "target_mesh", target_path, T.sha256);
     Segmentation seg =
         parse_fields(parts_path, [&] { return segmentation_from_json(doc, parts_path); });
+    const double t_parse = clock.seconds();
     Embedding emb = run_embed(o, seg, S.mesh, T.mesh, parts_path);
+    const double t_embed = clock.seconds();
     Provenance prov("xparam-embed", json(o));
     prov.add_input("parts", parts_path);
     prov.add_input("source_mesh", source_path, S.sha256);
@@ -57,5 +73,9 @@ int main(int argc, char** argv) {
     out["provenance"] = prov.to_json();
     write_json_document(out_path, out);
     log_info("wrote " + out_path + " (" + std::to_string(emb.parts.size()) + " part pairs)");
+    auto sec = [](double x) { return std::to_string(static_cast<int>(1000 * x + 0.5)) + " ms"; };
+    log_verbose("wall time: reading " + sec(t_read) + ", parsing " + sec(t_parse - t_read) +
+                ", embedding " + sec(t_embed - t_parse) + ", writing " +
+                sec(clock.seconds() - t_embed));
   });
 }

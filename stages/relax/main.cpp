@@ -1,5 +1,7 @@
 // xparam-relax: relaxation of the source part disks against the target disks (thesis §3.4.2).
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "common/cli.h"
 #include "common/disk_embedding.h"
@@ -8,6 +10,7 @@
 #include "common/json_io.h"
 #include "common/load_mesh.h"
 #include "common/log.h"
+#include "common/parallel_for.h"
 #include "common/partmap_io.h"
 #include "common/parts.h"
 #include "common/sha256.h"
@@ -54,7 +57,8 @@ int main(int argc, char** argv) {
                 "lowest-energy state is written)");
   app.add_param("--weight-floor", o.weight_floor,
                 "Smallest weight kept, as a fraction of the largest weight of its row");
-  app.add_param("--solver", o.solver, "Linear solver: lu, gmres-lu, bicgstab-lu or gmres-ldlt");
+  app.add_param("--solver", o.solver,
+                "Linear solver: gmres-ldu (default), ldu, lu, gmres-lu, bicgstab-lu or gmres-ldlt");
   app.add_param("--threads", o.threads, "Worker threads over the part pairs");
 
   return app.run(argc, argv, [&] {
@@ -69,16 +73,28 @@ int main(int argc, char** argv) {
     if (o.threads < 1) throw UsageError("--threads must be >= 1");
     disk_solver_kind_from_string(o.solver);
 
-    LoadedMesh S = load_mesh(source_path, MeshLoadOptions());
-    LoadedMesh T = load_mesh(target_path, MeshLoadOptions());
-    const std::string parts_sha = sha256_file(parts_path);
-    json parts_doc = read_json_document(parts_path, "parts", kPartsSchemaMajor);
-    json emb_doc = read_json_document(emb_path, "embedding", kEmbeddingSchemaMajor);
-    json ssk_doc = read_json_document(ssk_path, "skeleton", kSkeletonSchemaMajor);
-    json tsk_doc = read_json_document(tsk_path, "skeleton", kSkeletonSchemaMajor);
-    json match_doc = read_json_document(match_path, "match", kMatchSchemaMajor);
-    const std::string ssk_sha = sha256_file(ssk_path), tsk_sha = sha256_file(tsk_path),
-                      match_sha = sha256_file(match_path);
+    // Reading is independent per file: on o.threads threads, in this order (the error of the
+    // first failing step in this order is the one reported, as if run one after the other).
+    Stopwatch clock;
+    LoadedMesh S, T;
+    json parts_doc, emb_doc, ssk_doc, tsk_doc, match_doc;
+    std::string parts_sha, ssk_sha, tsk_sha, match_sha;
+    const std::vector<std::function<void()>> reads = {
+        [&] { S = load_mesh(source_path, MeshLoadOptions()); },
+        [&] { T = load_mesh(target_path, MeshLoadOptions()); },
+        [&] { parts_sha = sha256_file(parts_path); },
+        [&] { parts_doc = read_json_document(parts_path, "parts", kPartsSchemaMajor); },
+        [&] { emb_doc = read_json_document(emb_path, "embedding", kEmbeddingSchemaMajor); },
+        [&] { ssk_doc = read_json_document(ssk_path, "skeleton", kSkeletonSchemaMajor); },
+        [&] { tsk_doc = read_json_document(tsk_path, "skeleton", kSkeletonSchemaMajor); },
+        [&] { match_doc = read_json_document(match_path, "match", kMatchSchemaMajor); },
+        [&] { ssk_sha = sha256_file(ssk_path); },
+        [&] { tsk_sha = sha256_file(tsk_path); },
+        [&] { match_sha = sha256_file(match_path); },
+    };
+    parallel_for(static_cast<int>(reads.size()), o.threads,
+                 [&](int k) { reads[static_cast<size_t>(k)](); });
+    const double t_read = clock.seconds();
     require_made_from(parts_doc, parts_path, "source_mesh", source_path, S.sha256);
     require_made_from(parts_doc, parts_path, "target_mesh", target_path, T.sha256);
     require_made_from(parts_doc, parts_path, "source_skeleton", ssk_path, ssk_sha);
@@ -92,16 +108,31 @@ int main(int argc, char** argv) {
     require_made_from(match_doc, match_path, "source_skeleton", ssk_path, ssk_sha);
     require_made_from(match_doc, match_path, "target_skeleton", tsk_path, tsk_sha);
 
-    Segmentation seg =
-        parse_fields(parts_path, [&] { return segmentation_from_json(parts_doc, parts_path); });
-    Embedding emb = embedding_from_json(emb_doc, emb_path);
-    Skeleton ssk = parse_fields(ssk_path, [&] { return skeleton_from_json(ssk_doc, ssk_path); });
-    Skeleton tsk = parse_fields(tsk_path, [&] { return skeleton_from_json(tsk_doc, tsk_path); });
+    Segmentation seg;
+    Embedding emb;
+    Skeleton ssk, tsk;
+    const std::vector<std::function<void()>> parses = {
+        [&] {
+          seg = parse_fields(parts_path,
+                             [&] { return segmentation_from_json(parts_doc, parts_path); });
+        },
+        [&] { emb = embedding_from_json(emb_doc, emb_path); },
+        [&] {
+          ssk = parse_fields(ssk_path, [&] { return skeleton_from_json(ssk_doc, ssk_path); });
+        },
+        [&] {
+          tsk = parse_fields(tsk_path, [&] { return skeleton_from_json(tsk_doc, tsk_path); });
+        },
+    };
+    parallel_for(static_cast<int>(parses.size()), o.threads,
+                 [&](int k) { parses[static_cast<size_t>(k)](); });
     SkeletonMatch match = parse_fields(
         match_path, [&] { return skeleton_match_from_json(match_doc, match_path, ssk, tsk); });
 
     RelaxFiles files{parts_path, emb_path, ssk_path, tsk_path, match_path};
+    const double t_parse = clock.seconds();
     PartMapSet maps = run_relax(o, seg, emb, S.mesh, T.mesh, ssk, tsk, match, files);
+    const double t_relax = clock.seconds();
 
     Provenance prov("xparam-relax", json(o));
     prov.add_input("embedding", emb_path);
@@ -117,5 +148,9 @@ int main(int argc, char** argv) {
     out["provenance"] = prov.to_json();
     write_json_document(out_path, out);
     log_info("wrote " + out_path + " (" + std::to_string(maps.parts.size()) + " part maps)");
+    auto sec = [](double x) { return std::to_string(static_cast<int>(1000 * x + 0.5)) + " ms"; };
+    log_verbose("wall time: reading " + sec(t_read) + ", parsing " + sec(t_parse - t_read) +
+                ", relaxation " + sec(t_relax - t_parse) + ", writing " +
+                sec(clock.seconds() - t_relax));
   });
 }

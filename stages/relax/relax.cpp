@@ -165,6 +165,39 @@ void reweight(Side& s, const RelaxOptions& o, const std::string& label, int it) 
   }
 }
 
+// Runs a() and then b(), or, with `split`, b() on a second thread while a() runs. The two
+// must touch disjoint state. a's exception takes precedence (as if run one after the other).
+void run_pair(bool split, const std::function<void()>& a, const std::function<void()>& b) {
+  if (!split) {
+    a();
+    b();
+    return;
+  }
+  std::exception_ptr ea, eb;
+  std::thread helper([&] {
+    try {
+      b();
+    } catch (...) {
+      eb = std::current_exception();
+    }
+  });
+  try {
+    a();
+  } catch (...) {
+    ea = std::current_exception();
+  }
+  helper.join();
+  if (ea) std::rethrow_exception(ea);
+  if (eb) std::rethrow_exception(eb);
+}
+
+// Parts below this many source + target local vertices never split their two disks over two
+// threads (the thread start would cost more than it saves).
+constexpr int kSplitVertices = 4000;
+
+PartMap relax_part_impl(const RelaxOptions& o, const RelaxPartInput& in, const std::string& label,
+                        RelaxTrace* trace, const std::function<bool()>& spare_thread);
+
 }  // namespace
 
 double interquartile_inlier_mean(std::vector<double> v) {
@@ -190,6 +223,16 @@ double interquartile_inlier_mean(std::vector<double> v) {
 
 PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::string& label,
                    RelaxTrace* trace) {
+  return relax_part_impl(o, in, label, trace, [&] { return o.threads > 1; });
+}
+
+namespace {
+
+// relax_part; the source and the target disk are processed on two threads in every phase
+// (initialisation, reweighting and solve, evaluation) in which spare_thread() says a core is
+// idle. Each disk's computation is the same either way, so the result does not depend on it.
+PartMap relax_part_impl(const RelaxOptions& o, const RelaxPartInput& in, const std::string& label,
+                        RelaxTrace* trace, const std::function<bool()>& spare_thread) {
   Stopwatch total;
   const PartMesh& S = in.source;
   const PartMesh& T = in.target;
@@ -204,19 +247,35 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     throw AlgorithmError("relax_part: " + label + ": D must be positive");
   const DiskSolverKind kind = disk_solver_kind_from_string(o.solver);
 
+  const bool large = both && S.num_vertices() + T.num_vertices() >= kSplitVertices;
+  auto split = [&] { return large && spare_thread(); };
   Side src, tgt;
-  init_side(src, S, in.source_uv, in.goal, in.source_skeleton_points, in.D, kind);
   if (both) {
-    init_side(tgt, T, in.target_uv, in.target_goal, in.target_skeleton_points, in.D_source, kind);
+    run_pair(
+        split(),
+        [&] { init_side(src, S, in.source_uv, in.goal, in.source_skeleton_points, in.D, kind); },
+        [&] {
+          init_side(tgt, T, in.target_uv, in.target_goal, in.target_skeleton_points, in.D_source,
+                    kind);
+        });
   } else {
+    init_side(src, S, in.source_uv, in.goal, in.source_skeleton_points, in.D, kind);
     // Static target: only its disk and skeleton points are used.
     tgt.mesh = &T;
     tgt.uv = in.target_uv;
     tgt.own_points = &in.target_skeleton_points;
     tgt.locator = std::make_unique<TriangleLocator>(tgt.uv, T.mesh.F, /*convex=*/true);
   }
-  evaluate(src, tgt);
-  if (both) evaluate(tgt, src);
+  // Both disks against the other's current state (evaluate(a, b) writes only a's evaluation
+  // and hints and b's locator, so the two run independently).
+  auto evaluate_both = [&] {
+    if (both)
+      run_pair(
+          split(), [&] { evaluate(src, tgt); }, [&] { evaluate(tgt, src); });
+    else
+      evaluate(src, tgt);
+  };
+  evaluate_both();
   src.M0 = src.ev.M;
   tgt.M0 = both ? tgt.ev.M : 1;
   PartMapStats st;
@@ -253,15 +312,25 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     int it = 0;
   } best{src.uv, tgt.uv, src.ev, tgt.ev, E, 0};
   for (int it = 1; it <= o.max_iterations; ++it) {
-    reweight(src, o, label + " source", it);
-    if (both) reweight(tgt, o, label + " target", it);
-    Eigen::MatrixXd us = src.uv, ut;
-    src.solver->solve(src.w, us);
+    Eigen::MatrixXd us, ut;
+    int flips_s = 0, flips_t = 0;
+    auto step_source = [&] {
+      reweight(src, o, label + " source", it);
+      us = src.uv;
+      src.solver->solve(src.w, us);
+      flips_s = count_flips(us, S.mesh.F).total();
+    };
     if (both) {
-      ut = tgt.uv;
-      tgt.solver->solve(tgt.w, ut);
+      run_pair(split(), step_source, [&] {
+        reweight(tgt, o, label + " target", it);
+        ut = tgt.uv;
+        tgt.solver->solve(tgt.w, ut);
+        flips_t = count_flips(ut, T.mesh.F).total();
+      });
+    } else {
+      step_source();
     }
-    const int nflip = flips(us, both ? &ut : nullptr);
+    const int nflip = flips_s + flips_t;
     if (trace) trace->flips.push_back(nflip);
     if (nflip > 0) {
       log_warning(label + ": iteration " + std::to_string(it) + " folded " + std::to_string(nflip) +
@@ -277,8 +346,7 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
       tgt.locator->update_positions(tgt.uv);
       src.locator->update_positions(src.uv);
     }
-    evaluate(src, tgt);
-    if (both) evaluate(tgt, src);
+    evaluate_both();
     const double E2 = total_energy();
     const double rel = std::abs(E2 - E) / std::max(std::abs(E), 1e-300);
     E = E2;
@@ -372,6 +440,7 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
     ss.preconditioner_applications += ts.preconditioner_applications;
     ss.factor_seconds += ts.factor_seconds;
     ss.solve_seconds += ts.solve_seconds;
+    ss.factor_nonzeros += ts.factor_nonzeros;
   }
   const double locate_seconds = src.locate_seconds + tgt.locate_seconds;
   if (trace) {
@@ -384,16 +453,23 @@ PartMap relax_part(const RelaxOptions& o, const RelaxPartInput& in, const std::s
   log_verbose(label + ": " + std::to_string(n) + " source vertices, " +
               std::to_string(ss.factorizations) + " factorizations, " +
               std::to_string(ss.iterations) + " Krylov steps, " +
-              std::to_string(ss.preconditioner_applications) + " preconditioner solves, solve " +
-              fmt(ss.factor_seconds + ss.solve_seconds, 3) + " s, locate " +
-              fmt(locate_seconds, 3) + " s, total " + fmt(total.seconds(), 3) + " s");
+              std::to_string(ss.preconditioner_applications) + " preconditioner solves" +
+              (ss.factor_nonzeros > 0
+                   ? " (factors: " + std::to_string(ss.factor_nonzeros) + " nonzeros in L)"
+                   : std::string()) +
+              ", solve " + fmt(ss.factor_seconds + ss.solve_seconds, 3) + " s (factor " +
+              fmt(ss.factor_seconds, 3) + " s), locate " + fmt(locate_seconds, 3) + " s, total " +
+              fmt(total.seconds(), 3) + " s");
   return pm;
 }
+
+}  // namespace
 
 std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embedding& emb,
                                           const Mesh& source, const Mesh& target,
                                           const Skeleton& ssk, const Skeleton& tsk,
-                                          const SkeletonMatch& match, const RelaxFiles& files) {
+                                          const SkeletonMatch& match, const RelaxFiles& files,
+                                          int threads) {
   auto counts = [](const Mesh& m) {
     return std::to_string(m.num_vertices()) + " vertices and " + std::to_string(m.num_faces()) +
            " faces";
@@ -440,7 +516,9 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
         map_target_coordinate(match, tsk, tsk.vertex_coord[static_cast<size_t>(v)]);
 
   std::vector<RelaxPartInput> out(seg.parts.size());
-  for (size_t k = 0; k < seg.parts.size(); ++k) {
+  // Independent per part; the error of the lowest part is reported.
+  parallel_for(static_cast<int>(seg.parts.size()), threads, [&](int kk) {
+    const size_t k = static_cast<size_t>(kk);
     const Part& p = seg.parts[k];
     const EmbeddedPart& ep = emb.parts[k];
     RelaxPartInput& in = out[k];
@@ -488,7 +566,7 @@ std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embeddi
         in.target, p.target.boundaries,
         [&](int g) { return target_goal_global[static_cast<size_t>(g)]; }, in.target_goal);
     in.D_source = ssk.D;
-  }
+  });
   return out;
 }
 
@@ -498,18 +576,47 @@ PartMapSet run_relax(const RelaxOptions& options, const Segmentation& seg,
                      const SkeletonMatch& match, const RelaxFiles& files) {
   disk_solver_kind_from_string(options.solver);  // validate early
   std::vector<RelaxPartInput> inputs =
-      prepare_relax(seg, embedding, source, target, source_skeleton, target_skeleton, match, files);
+      prepare_relax(seg, embedding, source, target, source_skeleton, target_skeleton, match, files,
+                    options.threads);
   PartMapSet out;
   out.source_vertices = source.num_vertices();
   out.source_faces = source.num_faces();
   out.target_vertices = target.num_vertices();
   out.target_faces = target.num_faces();
   out.parts.resize(inputs.size());
-  parallel_for(static_cast<int>(inputs.size()), options.threads, [&](int k) {
-    PartMap pm = relax_part(options, inputs[static_cast<size_t>(k)], "part " + std::to_string(k));
-    pm.id = k;
-    out.parts[static_cast<size_t>(k)] = std::move(pm);
+  // Largest part pairs first (longest processing time first; the order does not change any
+  // part's result). Once every part has started, a part that runs while a worker is idle
+  // splits its two disks over two threads (relax_part_impl), so the last large part does not
+  // run alone on one core.
+  const int np = static_cast<int>(inputs.size());
+  std::vector<int> order(static_cast<size_t>(np));
+  for (int k = 0; k < np; ++k) order[static_cast<size_t>(k)] = k;
+  auto cost = [&](int k) {
+    const RelaxPartInput& in = inputs[static_cast<size_t>(k)];
+    return static_cast<long long>(in.source.num_vertices()) + in.target.num_vertices();
+  };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return cost(a) > cost(b); });
+  std::atomic<int> started{0}, running{0};
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(np));
+  const int threads = std::max(1, options.threads);
+  auto spare = [&] { return threads > 1 && started.load() >= np && running.load() < threads; };
+  parallel_for(np, threads, [&](int idx) {
+    const int k = order[static_cast<size_t>(idx)];
+    ++running;
+    ++started;
+    try {
+      PartMap pm = relax_part_impl(options, inputs[static_cast<size_t>(k)],
+                                   "part " + std::to_string(k), nullptr, spare);
+      pm.id = k;
+      out.parts[static_cast<size_t>(k)] = std::move(pm);
+    } catch (...) {
+      errors[static_cast<size_t>(k)] = std::current_exception();
+    }
+    --running;
   });
+  // The error of the lowest part, whatever the schedule.
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
   for (const auto& p : out.parts) {
     const PartMapStats& s = p.stats;
     log_info("part " + std::to_string(p.id) + ": " + std::to_string(p.vertices.size()) +

@@ -89,9 +89,14 @@ struct RelaxOptions {
   /// Every updated weight is kept at least this fraction of the largest weight of its row, so
   /// that repeated reweighting cannot underflow a weight to zero.
   double weight_floor = 1e-12;
-  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu" or "gmres-ldlt"
-  /// (common/disk_embedding.h).
-  std::string solver = "gmres-lu";
+  /// Linear solver for eq. 3.3: "lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt", "ldu" or
+  /// "gmres-ldu" (common/disk_embedding.h). gmres-ldu: GMRES preconditioned by a stale
+  /// supernodal AMD-ordered LDU factor. CPU time of the whole stage, one thread: tosca
+  /// horse0->horse5 0.80 s against 0.78 s for ldu (exact, refactorised every iteration) and
+  /// 1.10 s for gmres-lu (the old default); the 111k-vertex subdivided cat pair 6.9 s against
+  /// 8.3 s and 11.4 s; the 210k-vertex subdivided david pair (two threads) 17.0 s against
+  /// 19.7 s (ldu). Positions within 1e-8 of ldu's.
+  std::string solver = "gmres-ldu";
   /// Worker threads over the part pairs (results do not depend on it).
   int threads = 2;
 };
@@ -138,14 +143,18 @@ struct RelaxFiles {
 };
 
 /// Builds the RelaxPartInput of every part (checks that parts, embedding, skeletons and meshes
-/// agree: InvalidInputError naming the file otherwise).
+/// agree: InvalidInputError naming the file otherwise; the parts are built on `threads`
+/// threads, the error of the lowest part is reported).
 std::vector<RelaxPartInput> prepare_relax(const Segmentation& seg, const Embedding& embedding,
                                           const Mesh& source, const Mesh& target,
                                           const Skeleton& source_skeleton,
                                           const Skeleton& target_skeleton,
-                                          const SkeletonMatch& match, const RelaxFiles& files);
+                                          const SkeletonMatch& match, const RelaxFiles& files,
+                                          int threads = 1);
 
-/// All parts, in parallel over `options.threads`.
+/// All parts, in parallel over `options.threads` (largest first; a part running while a
+/// thread is idle relaxes its two disks on two threads). The result does not depend on the
+/// thread count.
 PartMapSet run_relax(const RelaxOptions& options, const Segmentation& seg,
                      const Embedding& embedding, const Mesh& source, const Mesh& target,
                      const Skeleton& source_skeleton, const Skeleton& target_skeleton,
