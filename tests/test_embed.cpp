@@ -154,7 +154,8 @@ TEST(DiskSolver, AffineBoundaryReproducesAffineInteriorForEverySolver) {
   for (int i = 0; i < m.num_vertices(); ++i)
     expect.row(i) = (A * m.V.row(i).head<2>().transpose() + t).transpose();
   for (auto kind : {DiskSolverKind::kSparseLU, DiskSolverKind::kGmresStaleLU,
-                    DiskSolverKind::kBiCGSTABStaleLU, DiskSolverKind::kGmresStaleLDLT}) {
+                    DiskSolverKind::kBiCGSTABStaleLU, DiskSolverKind::kGmresStaleLDLT,
+                    DiskSolverKind::kLdu, DiskSolverKind::kGmresStaleLdu}) {
     DiskSolverOptions o;
     o.kind = kind;
     DiskSolver solver(w, boundary, o);

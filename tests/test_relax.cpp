@@ -433,12 +433,12 @@ TEST(Relax, DeterministicAndRoundTrips) {
   }
   EXPECT_EQ(format_json(partmap_to_json(back)), ja) << "re-serialised output differs";
   // Every solver gives the same map up to solver tolerance.
-  for (const char* s : {"lu", "bicgstab-lu", "gmres-ldlt"}) {
+  for (const char* s : {"lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt", "ldu"}) {
     o.solver = s;
     PartMapSet c = run_relax(o, p.seg, p.emb, p.source, p.target, p.ssk, p.tsk, p.match, kFiles);
     for (size_t k = 0; k < a.parts.size(); ++k)
       EXPECT_LT((c.parts[k].uv - a.parts[k].uv).cwiseAbs().maxCoeff(), 1e-7)
-          << s << ": part " << k << " differs from gmres-lu";
+          << s << ": part " << k << " differs from the default (" << RelaxOptions().solver << ")";
   }
 }
 
@@ -561,7 +561,7 @@ TEST(Relax, DISABLED_Bench) {
   Stopwatch se;
   Problem p = make_problem(s.mesh, t.mesh, ShapeTransform());
   std::cerr << "embed: " << se.seconds() << " s\n";
-  for (std::string solver : {"lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt"}) {
+  for (std::string solver : {"lu", "gmres-lu", "bicgstab-lu", "gmres-ldlt", "ldu", "gmres-ldu"}) {
     if (sv && solver != sv) continue;
     RelaxOptions o;
     o.solver = solver;
