@@ -11,6 +11,7 @@
 #include "common/locate_in_triangulation.h"
 #include "common/map_orientation.h"
 #include "common/mean_value_weights.h"
+#include "common/untangle_planar.h"
 #include "common/vertex_faces.h"
 
 namespace xparam {
@@ -144,6 +145,8 @@ class ChartUntangler {
   }
 
   long long work() const { return work_; }
+  int optimised() const { return optimised_; }
+  int optimised_untangled() const { return optimised_ok_; }
   int flips() const { return static_cast<int>(std::count(flags_.begin(), flags_.end(), 1)); }
 
   void run(ChartUntangleStats* st) {
@@ -565,7 +568,9 @@ class ChartUntangler {
     // Untangle; where the fixed ring blocks it (a notch in the ring leaves a free vertex no
     // kernel), free the fixed corners of the triangles still inverted and start again.
     for (int grow = 0;; ++grow) {
-      if (kernel_untangle(num_free) || (tutte(num_free) && kernel_untangle(num_free))) break;
+      if (kernel_untangle(num_free) || (tutte(num_free) && kernel_untangle(num_free)) ||
+          optimise(num_free))
+        break;
       if (grow == opt_.growth_steps) return -2;
       std::vector<int> added;
       for (int f : faces_)
@@ -720,6 +725,64 @@ class ChartUntangler {
     return true;
   }
 
+  // Where kernel projection and Tutte leave the cluster tangled (a non-convex fixed ring, a
+  // tangle deeper than one ring): minimise a foldover-free distortion energy of the chart
+  // triangles against the source triangles' shapes (untangle_planar). True when no triangle of
+  // the cluster is inverted afterwards.
+  bool optimise(int num_free) {
+    if (!opt_.optimise || num_free == 0) return false;
+    // References: the current chart shape of every triangle that is not inverted (the
+    // optimisation then moves only what the tangle requires), the source triangle's shape,
+    // scaled to the chart, for the inverted ones.
+    std::vector<std::array<int, 3>> tris(faces_.size());
+    std::vector<Eigen::Matrix2d> ref(faces_.size());
+    std::vector<char> inv(faces_.size());
+    double ratio_sum = 0;
+    int ratio_count = 0;
+    for (size_t i = 0; i < faces_.size(); ++i) {
+      const int f = faces_[i];
+      for (int k = 0; k < 3; ++k)
+        tris[i][static_cast<size_t>(k)] = slot_[static_cast<size_t>(S_.F(f, k))];
+      const Eigen::Matrix2d src =
+          reference_shape(S_.V.row(S_.F(f, 0)).transpose(), S_.V.row(S_.F(f, 1)).transpose(),
+                          S_.V.row(S_.F(f, 2)).transpose());
+      if (!(src.determinant() > 0)) return false;  // a degenerate source triangle
+      inv[i] = inverted(f);
+      Eigen::Matrix2d cur;
+      cur.col(0) = P_[static_cast<size_t>(tris[i][1])] - P_[static_cast<size_t>(tris[i][0])];
+      cur.col(1) = P_[static_cast<size_t>(tris[i][2])] - P_[static_cast<size_t>(tris[i][0])];
+      if (!inv[i]) {
+        ref[i] = cur;
+        ratio_sum += cur.determinant() / src.determinant();
+        ++ratio_count;
+      } else {
+        ref[i] = src;
+      }
+    }
+    int num_inverted = 0;
+    for (char c : inv) num_inverted += c;
+    // Large tangles (a limb folded over) are rarely untangled this way, at a high cost.
+    if (num_inverted > opt_.optimise_max_inverted) return false;
+    const double scale = ratio_count > 0 ? std::sqrt(ratio_sum / ratio_count) : 1.0;
+    for (size_t i = 0; i < faces_.size(); ++i)
+      if (inv[i]) ref[i] *= scale;
+    PlanarUntangleOptions po;
+    // Work: kernel computations are ~100 triangle evaluations each.
+    po.max_evaluations = std::max<long long>(0, 100 * (budget_ - work_));
+    if (po.max_evaluations == 0) return false;
+    std::vector<Eigen::Vector2d> P = P_;
+    const PlanarUntangleResult r = untangle_planar(po, tris, ref, num_free, P);
+    work_ += r.evaluations / 100 + 1;
+
+    ++optimised_;
+    if (!r.untangled) return false;
+    P_ = P;
+    for (int f : faces_)
+      if (inverted(f)) return false;
+    ++optimised_ok_;
+    return true;
+  }
+
   // Kernel of free slot i's one-ring in the chart, shrunk by mu; false if empty. Also tells
   // whether `avg` lies in it.
   bool kernel_of(int i, double mu, std::vector<Eigen::Vector2d>* poly, const Eigen::Vector2d& avg,
@@ -849,6 +912,7 @@ class ChartUntangler {
   int vstamp_ = 0, fstamp_ = 0, sstamp_ = 0, cstamp_ = 0, dstamp_ = 0;
   std::vector<int> all_, faces_, region_;
   std::vector<Eigen::Vector2d> P_, tmp_;
+  int optimised_ = 0, optimised_ok_ = 0;
 };
 
 }  // namespace
@@ -873,6 +937,8 @@ ChartUntangleStats untangle_in_charts(const ChartUntangleOptions& options, const
   st.flipped_before = u.flips();
   if (st.flipped_before > 0) u.run(&st);
   st.work = u.work();
+  st.optimised = u.optimised();
+  st.optimised_untangled = u.optimised_untangled();
   st.flipped_after = u.flips();
   for (size_t v = 0; v < images.size(); ++v)
     if (images[v].face != input[v].face || images[v].point != input[v].point) ++st.moved_vertices;

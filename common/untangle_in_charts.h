@@ -48,6 +48,12 @@ struct ChartUntangleOptions {
   /// ring leaves a free vertex no kernel), their fixed corners are freed and the chart is
   /// untangled again, up to this many times.
   int growth_steps = 6;
+  /// Where kernel projection and Tutte leave a chart tangled, minimise a foldover-free
+  /// distortion energy of the cluster in the chart (untangle_planar) before growing it.
+  bool optimise = true;
+  /// ... but not when more chart triangles than this are inverted (such tangles were not
+  /// untangled by it on the development pairs, at ~10^7 triangle evaluations each).
+  int optimise_max_inverted = 300;
   /// Passes of surface-aware relocation inside the chart (the flip test on the target surface
   /// can fail where the chart is fine: image triangles that span a sharp crease).
   int relocation_passes = 4;
@@ -72,6 +78,8 @@ struct ChartUntangleStats {
   int stuck_in_chart = 0;         ///< ... whose chart triangulation could not be untangled
   int worse_in_3d = 0;            ///< ... untangled in the chart but not fewer flips on the surface
   int moved_too_far = 0;          ///< ... fewer flips, but a vertex moved further than max_move
+  int optimised = 0;              ///< charts handed to the energy minimisation (untangle_planar)
+  int optimised_untangled = 0;    ///< ... that came out fold-free
   int moved_vertices = 0;         ///< vertices whose image changed
   long long work = 0;             ///< work spent (see ChartUntangleOptions::work_budget)
   bool budget_exhausted = false;  ///< stopped because the work budget was spent

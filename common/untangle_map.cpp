@@ -205,6 +205,8 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
       st.chart.accepted += again.accepted;
       st.chart.skipped_not_disk += again.skipped_not_disk;
       st.chart.stuck_in_chart += again.stuck_in_chart;
+      st.chart.optimised += again.optimised;
+      st.chart.optimised_untangled += again.optimised_untangled;
       st.chart.worse_in_3d += again.worse_in_3d;
       st.chart.moved_too_far += again.moved_too_far;
       st.chart.flipped_after = again.flipped_after;

@@ -60,6 +60,10 @@ int main(int argc, char** argv) {
                   "chart work budget (kernel computations per vertex of the larger mesh)");
   stage.add_param("--chart-max-move", opt.untangle.chart.max_move,
                   "reject a chart that moves an image further (mean target edges)");
+  stage.add_param("--chart-optimise", opt.untangle.chart.optimise,
+                  "untangle stuck charts by foldover-free energy minimisation");
+  stage.add_param("--chart-optimise-max-inverted", opt.untangle.chart.optimise_max_inverted,
+                  "... only when at most this many chart triangles are inverted");
   stage.add_param("--chart-max-cluster", opt.untangle.chart.max_cluster_vertices,
                   "clusters with more free vertices are left to the rounds");
   return stage.run(argc, argv, [&] {
@@ -86,8 +90,10 @@ int main(int argc, char** argv) {
              " cluster charts kept, " + std::to_string(ch.skipped_not_disk) + " not disks, " +
              std::to_string(ch.stuck_in_chart) + " stuck in the chart, " +
              std::to_string(ch.worse_in_3d) + " not better on the surface, " +
-             std::to_string(ch.moved_too_far) + " moving an image too far; work " +
-             std::to_string(ch.work) + (ch.budget_exhausted ? ", budget spent" : ""));
+             std::to_string(ch.moved_too_far) + " moving an image too far; " +
+             std::to_string(ch.optimised_untangled) + " of " + std::to_string(ch.optimised) +
+             " energy minimisations fold-free; work " + std::to_string(ch.work) +
+             (ch.budget_exhausted ? ", budget spent" : ""));
     log_info("reproject: untangling: " + std::to_string(r.untangle.flipped_before) +
              " flipped image triangles -> " + std::to_string(r.untangle.flipped_after) + " in " +
              std::to_string(r.untangle.rounds) + " rounds, " +
@@ -111,6 +117,8 @@ int main(int argc, char** argv) {
                                     {"stuck", ch.stuck_in_chart},
                                     {"not_better", ch.worse_in_3d},
                                     {"too_far", ch.moved_too_far},
+                                    {"optimised", ch.optimised},
+                                    {"optimised_untangled", ch.optimised_untangled},
                                     {"moved_vertices", ch.moved_vertices}}},
                                   {"untangle_rounds", r.untangle.rounds},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},

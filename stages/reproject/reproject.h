@@ -53,6 +53,8 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
               {"margin", o.untangle.chart.margin},
               {"max_move", o.untangle.chart.max_move},
               {"growth_steps", o.untangle.chart.growth_steps},
+              {"optimise", o.untangle.chart.optimise},
+              {"optimise_max_inverted", o.untangle.chart.optimise_max_inverted},
               {"tutte_sweeps", o.untangle.chart.tutte_sweeps},
               {"work_budget", o.untangle.chart.work_budget},
               {"relocation_passes", o.untangle.chart.relocation_passes},
