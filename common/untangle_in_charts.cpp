@@ -768,11 +768,15 @@ class ChartUntangler {
       if (inv[i]) ref[i] *= scale;
     PlanarUntangleOptions po;
     // Work: kernel computations are ~100 triangle evaluations each.
-    po.max_evaluations = std::max<long long>(0, 100 * (budget_ - work_));
+    const long long optimise_budget = static_cast<long long>(opt_.optimise_budget) *
+                                      std::max(S_.num_vertices(), T_.num_vertices());
+    po.max_evaluations = std::max<long long>(
+        0, std::min(100 * (budget_ - work_), optimise_budget - optimise_evaluations_));
     if (po.max_evaluations == 0) return false;
     std::vector<Eigen::Vector2d> P = P_;
     const PlanarUntangleResult r = untangle_planar(po, tris, ref, num_free, P);
     work_ += r.evaluations / 100 + 1;
+    optimise_evaluations_ += r.evaluations;
 
     ++optimised_;
     if (!r.untangled) return false;
@@ -913,6 +917,7 @@ class ChartUntangler {
   std::vector<int> all_, faces_, region_;
   std::vector<Eigen::Vector2d> P_, tmp_;
   int optimised_ = 0, optimised_ok_ = 0;
+  long long optimise_evaluations_ = 0;
 };
 
 }  // namespace

@@ -54,6 +54,9 @@ struct ChartUntangleOptions {
   /// ... but not when more chart triangles than this are inverted (such tangles were not
   /// untangled by it on the development pairs, at ~10^7 triangle evaluations each).
   int optimise_max_inverted = 300;
+  /// Work limit of the energy minimisations of one call, all charts together: triangle energy
+  /// evaluations per vertex of the larger mesh.
+  int optimise_budget = 500;
   /// Passes of surface-aware relocation inside the chart (the flip test on the target surface
   /// can fail where the chart is fine: image triangles that span a sharp crease).
   int relocation_passes = 4;

@@ -64,6 +64,8 @@ int main(int argc, char** argv) {
                   "untangle stuck charts by foldover-free energy minimisation");
   stage.add_param("--chart-optimise-max-inverted", opt.untangle.chart.optimise_max_inverted,
                   "... only when at most this many chart triangles are inverted");
+  stage.add_param("--chart-optimise-budget", opt.untangle.chart.optimise_budget,
+                  "... at most this many triangle evaluations per vertex in total");
   stage.add_param("--chart-max-cluster", opt.untangle.chart.max_cluster_vertices,
                   "clusters with more free vertices are left to the rounds");
   return stage.run(argc, argv, [&] {

@@ -55,6 +55,7 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
               {"growth_steps", o.untangle.chart.growth_steps},
               {"optimise", o.untangle.chart.optimise},
               {"optimise_max_inverted", o.untangle.chart.optimise_max_inverted},
+              {"optimise_budget", o.untangle.chart.optimise_budget},
               {"tutte_sweeps", o.untangle.chart.tutte_sweeps},
               {"work_budget", o.untangle.chart.work_budget},
               {"relocation_passes", o.untangle.chart.relocation_passes},
