@@ -40,6 +40,8 @@ int main(int argc, char** argv) {
                   "also relocate by short moves toward the neighbours' images");
   stage.add_param("--untangle-budget", opt.untangle.query_budget,
                   "flip tests per source vertex the untangling may spend in total");
+  stage.add_param("--untangle-repeats", opt.untangle_repeats,
+                  "untangling passes at most, each from the last one's result, while flips drop");
   stage.add_param("--untangle-patience", opt.untangle.patience,
                   "stop after this many rounds without a new lowest flip count");
   stage.add_param("--chart-attempts", opt.untangle.chart.attempts,
@@ -100,7 +102,8 @@ int main(int argc, char** argv) {
              " flipped image triangles -> " + std::to_string(r.untangle.flipped_after) + " in " +
              std::to_string(r.untangle.rounds) + " rounds, " +
              std::to_string(r.untangle.moved_vertices) + " vertices moved (" +
-             std::to_string(r.untangle.relocated) + " relocations)" +
+             std::to_string(r.untangle.relocated) + " relocations, " +
+             std::to_string(r.untangle_passes) + " pass(es))" +
              (r.untangle.budget_exhausted ? ", work budget spent" : ""));
     Provenance prov("xparam-reproject", reproject_options_to_json(opt));
     prov.add_input("smoothed", smoothed_path);
@@ -123,6 +126,7 @@ int main(int argc, char** argv) {
                                     {"optimised_untangled", ch.optimised_untangled},
                                     {"moved_vertices", ch.moved_vertices}}},
                                   {"untangle_rounds", r.untangle.rounds},
+                                  {"untangle_passes", r.untangle_passes},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},
                                   {"untangle_relocations", r.untangle.relocated},
                                   {"untangle_budget_exhausted", r.untangle.budget_exhausted}});

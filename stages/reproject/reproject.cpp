@@ -26,7 +26,33 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   double sum = 0;
   for (const ClosestPoint& c : cps) sum += std::sqrt(c.sq_distance);
   r.mean_distance = cps.empty() ? 0.0 : sum / static_cast<double>(cps.size());
-  r.untangle = untangle_map(options.untangle, source, target, tree, face_unit_normals(target), cps);
+  const Eigen::MatrixXd normals = face_unit_normals(target);
+  const std::vector<ClosestPoint> projected = cps;
+  r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps);
+  // The untangling's outcome is sensitive to its starting state: passes from the result of the
+  // previous one often remove more flips (CGAL cow->bull 39 -> 17, camel->cow 105 -> 50), at
+  // about the first pass's cost each.
+  for (int pass = 1; pass < options.untangle_repeats && r.untangle.flipped_after > 0; ++pass) {
+    const std::vector<ClosestPoint> previous = cps;
+    const UntangleStats again = untangle_map(options.untangle, source, target, tree, normals, cps);
+    const int before = r.untangle.flipped_after;
+    if (again.flipped_after > before) {
+      cps = previous;
+      break;
+    }
+    r.untangle.flipped_after = again.flipped_after;
+    r.untangle.rounds += again.rounds;
+    r.untangle.relocated += again.relocated;
+    r.untangle.budget_exhausted = r.untangle.budget_exhausted || again.budget_exhausted;
+    ++r.untangle_passes;
+    if (again.flipped_after >= before) break;
+  }
+  if (r.untangle_passes > 1) {
+    r.untangle.moved_vertices = 0;
+    for (size_t i = 0; i < cps.size(); ++i)
+      if (cps[i].face != projected[i].face || cps[i].point != projected[i].point)
+        ++r.untangle.moved_vertices;
+  }
   const int n = static_cast<int>(positions.rows());
   r.map.target_face.resize(static_cast<size_t>(n));
   r.map.bary.resize(static_cast<size_t>(n));

@@ -16,6 +16,8 @@ struct ReprojectOptions {
   /// After the projection, flipped image triangles are removed by local smoothing on the
   /// target (common/untangle_map.h); max_rounds = 0 disables it.
   UntangleOptions untangle;
+  /// Untangling passes at most, each from the previous one's result, while flips decrease.
+  int untangle_repeats = 3;
 };
 
 struct ReprojectResult {
@@ -23,6 +25,7 @@ struct ReprojectResult {
   double max_distance = 0;  ///< largest distance moved onto the surface
   double mean_distance = 0;
   UntangleStats untangle;
+  int untangle_passes = 1;  ///< passes run
 };
 
 /// positions: #Vs by 3 deformed source vertices; source: the source mesh (#Vs vertices; its
@@ -44,6 +47,7 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
             {"max_candidates", o.untangle.max_candidates},
             {"query_budget", o.untangle.query_budget},
             {"fine_candidates", o.untangle.fine_candidates},
+            {"repeats", o.untangle_repeats},
             {"chart",
              {{"attempts", o.untangle.chart.attempts},
               {"rings", o.untangle.chart.rings},
