@@ -42,6 +42,8 @@ int main(int argc, char** argv) {
                   "flip tests per source vertex the untangling may spend in total");
   stage.add_param("--untangle-repeats", opt.untangle_repeats,
                   "untangling passes at most, each from the last one's result, while flips drop");
+  stage.add_param("--untangle-repeat-max-fraction", opt.untangle_repeat_max_fraction,
+                  "repeat only when at most this fraction of triangles is still flipped");
   stage.add_param("--untangle-patience", opt.untangle.patience,
                   "stop after this many rounds without a new lowest flip count");
   stage.add_param("--chart-attempts", opt.untangle.chart.attempts,

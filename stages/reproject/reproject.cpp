@@ -32,7 +32,11 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   // The untangling's outcome is sensitive to its starting state: passes from the result of the
   // previous one often remove more flips (CGAL cow->bull 39 -> 17, camel->cow 105 -> 50), at
   // about the first pass's cost each.
-  for (int pass = 1; pass < options.untangle_repeats && r.untangle.flipped_after > 0; ++pass) {
+  // Many folds left (a poor map): repeating would cost much and rarely help.
+  const bool repeat = r.untangle.flipped_after <= options.untangle_repeat_max_fraction *
+                                                      static_cast<double>(source.num_faces());
+  for (int pass = 1; repeat && pass < options.untangle_repeats && r.untangle.flipped_after > 0;
+       ++pass) {
     const std::vector<ClosestPoint> previous = cps;
     const UntangleStats again = untangle_map(options.untangle, source, target, tree, normals, cps);
     const int before = r.untangle.flipped_after;

@@ -18,6 +18,9 @@ struct ReprojectOptions {
   UntangleOptions untangle;
   /// Untangling passes at most, each from the previous one's result, while flips decrease.
   int untangle_repeats = 3;
+  /// ... only when at most this fraction of the source triangles is still flipped after the
+  /// first pass.
+  double untangle_repeat_max_fraction = 0.01;
 };
 
 struct ReprojectResult {
@@ -48,6 +51,7 @@ inline json reproject_options_to_json(const ReprojectOptions& o) {
             {"query_budget", o.untangle.query_budget},
             {"fine_candidates", o.untangle.fine_candidates},
             {"repeats", o.untangle_repeats},
+            {"repeat_max_fraction", o.untangle_repeat_max_fraction},
             {"chart",
              {{"attempts", o.untangle.chart.attempts},
               {"rings", o.untangle.chart.rings},
