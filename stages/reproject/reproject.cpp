@@ -30,15 +30,18 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   const std::vector<ClosestPoint> projected = cps;
   r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps);
   // The untangling's outcome is sensitive to its starting state: passes from the result of the
-  // previous one often remove more flips (CGAL cow->bull 39 -> 17, camel->cow 105 -> 50), at
-  // about the first pass's cost each.
+  // previous one often remove more flips (CGAL cow->bull 39 -> 26, camel->cow 105 -> 50).
+  // Repeats run the smoothing/relocation rounds only: on the development pairs the charts'
+  // second try gained little for much of the time (cow->bull 26 -> 17 flips, 1.2 -> 1.6 s).
+  UntangleOptions repeat_options = options.untangle;
+  repeat_options.chart.attempts = 0;
   // Many folds left (a poor map): repeating would cost much and rarely help.
   const bool repeat = r.untangle.flipped_after <= options.untangle_repeat_max_fraction *
                                                       static_cast<double>(source.num_faces());
   for (int pass = 1; repeat && pass < options.untangle_repeats && r.untangle.flipped_after > 0;
        ++pass) {
     const std::vector<ClosestPoint> previous = cps;
-    const UntangleStats again = untangle_map(options.untangle, source, target, tree, normals, cps);
+    const UntangleStats again = untangle_map(repeat_options, source, target, tree, normals, cps);
     const int before = r.untangle.flipped_after;
     if (again.flipped_after > before) {
       cps = previous;

@@ -16,7 +16,8 @@ struct ReprojectOptions {
   /// After the projection, flipped image triangles are removed by local smoothing on the
   /// target (common/untangle_map.h); max_rounds = 0 disables it.
   UntangleOptions untangle;
-  /// Untangling passes at most, each from the previous one's result, while flips decrease.
+  /// Untangling passes at most, each from the previous one's result, while flips decrease
+  /// (the repeated passes run untangle_map's rounds without its chart step).
   int untangle_repeats = 3;
   /// ... only when at most this fraction of the source triangles is still flipped after the
   /// first pass.
