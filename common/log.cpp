@@ -54,4 +54,12 @@ void Progress::update(int iteration, const std::string& message, bool force) {
   log_info(os.str());
 }
 
+void log_phase_times(double after_read, double after_parse, double after_work, double end,
+                     const std::string& work) {
+  auto ms = [](double x) { return std::to_string(static_cast<int>(1000 * x + 0.5)) + " ms"; };
+  log_verbose("wall time: reading " + ms(after_read) + ", parsing " + ms(after_parse - after_read) +
+              ", " + work + " " + ms(after_work - after_parse) + ", writing " +
+              ms(end - after_work));
+}
+
 }  // namespace xparam

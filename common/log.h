@@ -21,6 +21,12 @@ void log_warning(const std::string& message);
 /// Always printed: "<prefix>: error: <message>".
 void log_error(const std::string& message);
 
+/// Logs (verbose) where a stage's wall time went: "wall time: reading R ms, parsing P ms,
+/// <work> W ms, writing X ms", from the stopwatch readings after each phase (seconds since
+/// the start; `end` when the output was written).
+void log_phase_times(double after_read, double after_parse, double after_work, double end,
+                     const std::string& work);
+
 /// Prints "label: iteration k, <message>, elapsed s" at most every `interval_seconds`.
 class Progress {
  public:

@@ -148,9 +148,6 @@ int main(int argc, char** argv) {
     out["provenance"] = prov.to_json();
     write_json_document(out_path, out);
     log_info("wrote " + out_path + " (" + std::to_string(maps.parts.size()) + " part maps)");
-    auto sec = [](double x) { return std::to_string(static_cast<int>(1000 * x + 0.5)) + " ms"; };
-    log_verbose("wall time: reading " + sec(t_read) + ", parsing " + sec(t_parse - t_read) +
-                ", relaxation " + sec(t_relax - t_parse) + ", writing " +
-                sec(clock.seconds() - t_relax));
+    log_phase_times(t_read, t_parse, t_relax, clock.seconds(), "relaxation");
   });
 }
