@@ -107,7 +107,7 @@ int main(int argc, char** argv) {
              std::to_string(r.untangle.relocated) + " relocations, " +
              std::to_string(r.untangle_passes) + " pass(es))" +
              (r.untangle.budget_exhausted ? ", work budget spent" : ""));
-    Provenance prov("xparam-reproject", reproject_options_to_json(opt));
+    Provenance prov("xparam-reproject", json(opt));
     prov.add_input("smoothed", smoothed_path);
     prov.add_input("target_mesh", tgt_path, T.sha256);
     prov.add_input("source_mesh", src_path, S.sha256);

@@ -37,38 +37,16 @@ struct ReprojectResult {
 ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& source,
                               const Mesh& target, const Eigen::MatrixXd& positions);
 
-inline json reproject_options_to_json(const ReprojectOptions& o) {
-  return {{"threads", o.threads},
-          {"untangle",
-           {{"max_rounds", o.untangle.max_rounds},
-            {"rings", o.untangle.rings},
-            {"grow_every", o.untangle.grow_every},
-            {"max_rings", o.untangle.max_rings},
-            {"passes", o.untangle.passes},
-            {"search_rings", o.untangle.search_rings},
-            {"max_search_rings", o.untangle.max_search_rings},
-            {"patience", o.untangle.patience},
-            {"max_candidates", o.untangle.max_candidates},
-            {"query_budget", o.untangle.query_budget},
-            {"fine_candidates", o.untangle.fine_candidates},
-            {"repeats", o.untangle_repeats},
-            {"repeat_max_fraction", o.untangle_repeat_max_fraction},
-            {"chart",
-             {{"attempts", o.untangle.chart.attempts},
-              {"rings", o.untangle.chart.rings},
-              {"ring_step", o.untangle.chart.ring_step},
-              {"target_rings", o.untangle.chart.target_rings},
-              {"kernel_passes", o.untangle.chart.kernel_passes},
-              {"margin", o.untangle.chart.margin},
-              {"max_move", o.untangle.chart.max_move},
-              {"growth_steps", o.untangle.chart.growth_steps},
-              {"optimise", o.untangle.chart.optimise},
-              {"optimise_max_inverted", o.untangle.chart.optimise_max_inverted},
-              {"optimise_budget", o.untangle.chart.optimise_budget},
-              {"tutte_sweeps", o.untangle.chart.tutte_sweeps},
-              {"work_budget", o.untangle.chart.work_budget},
-              {"relocation_passes", o.untangle.chart.relocation_passes},
-              {"max_cluster_vertices", o.untangle.chart.max_cluster_vertices}}}}}};
-}
+// Every option, for --params and the provenance (the project's convention: one list per
+// options struct, next to its stage).
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChartUntangleOptions, attempts, rings, ring_step, target_rings,
+                                   kernel_passes, margin, tutte_sweeps, growth_steps, optimise,
+                                   optimise_max_inverted, optimise_budget, relocation_passes,
+                                   max_move, work_budget, max_cluster_vertices)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, grow_every, max_rings,
+                                   passes, search_rings, max_search_rings, fine_candidates,
+                                   max_candidates, query_budget, min_query_budget, patience)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, untangle_repeats,
+                                   untangle_repeat_max_fraction)
 
 }  // namespace xparam
