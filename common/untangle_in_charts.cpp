@@ -632,6 +632,16 @@ class ChartUntangler {
     return !(cross2(b - a, c - a) > 1e-12 * l2);
   }
 
+  // Mean-value average of source vertex v's neighbours' chart positions (all in slot_).
+  Eigen::Vector2d neighbour_average(int v) const {
+    Eigen::Vector2d avg = Eigen::Vector2d::Zero();
+    for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1]; ++e)
+      avg +=
+          w_.weight[static_cast<size_t>(e)] *
+          P_[static_cast<size_t>(slot_[static_cast<size_t>(w_.neighbor[static_cast<size_t>(e)])])];
+    return avg;
+  }
+
   // Gauss-Seidel kernel projection of the free vertices of inverted triangles. True when no
   // triangle of the cluster is inverted.
   bool kernel_untangle(int num_free) {
@@ -666,12 +676,7 @@ class ChartUntangler {
         bool bad_ring = false;
         sf_.each(v, [&](int f) { bad_ring = bad_ring || inverted(f); });
         if (!bad_ring) continue;
-        Eigen::Vector2d avg = Eigen::Vector2d::Zero();
-        for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
-             ++e)
-          avg += w_.weight[static_cast<size_t>(e)] *
-                 P_[static_cast<size_t>(
-                     slot_[static_cast<size_t>(w_.neighbor[static_cast<size_t>(e)])])];
+        const Eigen::Vector2d avg = neighbour_average(v);
         for (double mu : {opt_.margin, 0.1 * opt_.margin, 0.0}) {
           bool avg_inside = false;
           if (!kernel_of(i, mu, &poly, avg, &avg_inside)) continue;
@@ -853,12 +858,7 @@ class ChartUntangler {
         const int v = all_[static_cast<size_t>(i)];
         const int now = bad_around(v);
         if (now == 0) continue;
-        Eigen::Vector2d avg = Eigen::Vector2d::Zero();
-        for (int e = w_.offset[static_cast<size_t>(v)]; e < w_.offset[static_cast<size_t>(v) + 1];
-             ++e)
-          avg += w_.weight[static_cast<size_t>(e)] *
-                 P_[static_cast<size_t>(
-                     slot_[static_cast<size_t>(w_.neighbor[static_cast<size_t>(e)])])];
+        const Eigen::Vector2d avg = neighbour_average(v);
         bool avg_inside = false;
         if (!kernel_of(i, opt_.margin, &poly, avg, &avg_inside) &&
             !kernel_of(i, 0.1 * opt_.margin, &poly, avg, &avg_inside))
