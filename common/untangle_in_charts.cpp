@@ -738,7 +738,7 @@ class ChartUntangler {
     if (!opt_.optimise || num_free == 0) return false;
     // References: the current chart shape of every triangle that is not inverted (the
     // optimisation then moves only what the tangle requires), the source triangle's shape,
-    // scaled to the chart, for the inverted ones.
+    // scaled by the mean chart/source area ratio of the others, for the inverted ones.
     std::vector<std::array<int, 3>> tris(faces_.size());
     std::vector<Eigen::Matrix2d> ref(faces_.size());
     std::vector<char> inv(faces_.size());
@@ -772,7 +772,7 @@ class ChartUntangler {
     for (size_t i = 0; i < faces_.size(); ++i)
       if (inv[i]) ref[i] *= scale;
     PlanarUntangleOptions po;
-    // Work: kernel computations are ~100 triangle evaluations each.
+    // The chart budget counts kernel computations; 100 triangle evaluations count as one.
     const long long optimise_budget = static_cast<long long>(opt_.optimise_budget) *
                                       std::max(S_.num_vertices(), T_.num_vertices());
     po.max_evaluations = std::max<long long>(
@@ -782,7 +782,6 @@ class ChartUntangler {
     const PlanarUntangleResult r = untangle_planar(po, tris, ref, num_free, P);
     work_ += r.evaluations / 100 + 1;
     optimise_evaluations_ += r.evaluations;
-
     ++optimised_;
     if (!r.untangled) return false;
     P_ = P;

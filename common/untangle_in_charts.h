@@ -51,8 +51,8 @@ struct ChartUntangleOptions {
   /// Where kernel projection and Tutte leave a chart tangled, minimise a foldover-free
   /// distortion energy of the cluster in the chart (untangle_planar) before growing it.
   bool optimise = true;
-  /// ... but not when more chart triangles than this are inverted (such tangles were not
-  /// untangled by it on the development pairs, at ~10^7 triangle evaluations each).
+  /// ... but not when more chart triangles than this are inverted (on the CGAL example pairs
+  /// such calls never came out fold-free and took 5-14 million triangle evaluations each).
   int optimise_max_inverted = 300;
   /// Work limit of the energy minimisations of one call, all charts together: triangle energy
   /// evaluations per vertex of the larger mesh.
