@@ -127,11 +127,13 @@ class Energy {
   long long evaluations_ = 0;
 };
 
-// L-BFGS with a backtracking (Armijo) line search on E_eps from x; returns the iterations.
+// L-BFGS with a backtracking (Armijo) line search on E_eps from x; returns the iterations and
+// the energies at the start and at the end.
 int minimise(Energy& energy, double eps, const PlanarUntangleOptions& opt, Eigen::VectorXd& x,
-             long long max_evaluations) {
+             long long max_evaluations, double* e_start, double* e_end) {
   Eigen::VectorXd g, g_new, x_new;
   double e = energy.evaluate(x, eps, &g);
+  *e_start = e;
   std::deque<Eigen::VectorXd> S, Y;
   std::deque<double> rho;
   int it = 0;
@@ -200,6 +202,7 @@ int minimise(Energy& energy, double eps, const PlanarUntangleOptions& opt, Eigen
       break;
     }
   }
+  *e_end = e;
   return it;
 }
 
@@ -296,13 +299,11 @@ PlanarUntangleResult untangle_planar(const PlanarUntangleOptions& options,
     int best_inverted = inverted, since_best = 0;
     // The paper's first eps.
     double eps = std::sqrt(1e-12 + 0.04 * std::pow(std::min(detmin, 0.0), 2));
-    Eigen::VectorXd g;
     for (int outer = 0; outer < options.max_outer; ++outer) {
       if (options.max_evaluations > 0 && energy.evaluations() > options.max_evaluations) break;
       ++r.outer_iterations;
-      const double e_prev = energy.evaluate(x, eps, &g);
-      r.inner_iterations += minimise(energy, eps, options, x, options.max_evaluations);
-      const double e = energy.evaluate(x, eps, &g);
+      double e_prev = 0, e = 0;
+      r.inner_iterations += minimise(energy, eps, options, x, options.max_evaluations, &e_prev, &e);
       detmin = energy.min_det(x, &inverted);
       // The paper's rule: lower eps in proportion to the progress made.
       const double sigma = std::max(1.0 - e / e_prev, 0.1);

@@ -124,8 +124,28 @@ TEST(UntanglePlanar, ImpossibleConfigurationIsReported) {
                                     Eigen::Vector3d(0.5, 0.8, 0)));
   const PlanarUntangleResult r = untangle_planar(PlanarUntangleOptions(), g.tris, g.ref, 1, g.P);
   EXPECT_FALSE(r.untangled) << "no fold-free placement exists";
+  EXPECT_FALSE(r.boundary_tangled) << "the U ring is simple: the minimisation itself must fail";
+  EXPECT_GT(r.outer_iterations, 0) << "the minimisation must have been tried";
   EXPECT_GT(r.inverted_after, 0) << "the remaining inversions are counted";
   EXPECT_TRUE(std::isfinite(g.P[0].x()) && std::isfinite(g.P[0].y())) << "finite result";
+}
+
+TEST(UntanglePlanar, CrossingFixedRingIsDetectedWithoutIterating) {
+  // One free vertex inside a fixed ring that crosses itself (a bow tie): no placement can be
+  // fold-free, and the boundary test says so before any iteration.
+  Grid g;
+  g.P = {{0.5, 0.5}, {0, 0}, {1, 0}, {0, 1}, {1, 1}};
+  g.num_free = 1;
+  for (int k = 1; k <= 4; ++k) g.tris.push_back({0, k, k % 4 + 1});
+  for (size_t t = 0; t < g.tris.size(); ++t)
+    g.ref.push_back(reference_shape(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
+                                    Eigen::Vector3d(0.5, 0.8, 0)));
+  const std::vector<Eigen::Vector2d> before = g.P;
+  const PlanarUntangleResult r = untangle_planar(PlanarUntangleOptions(), g.tris, g.ref, 1, g.P);
+  EXPECT_TRUE(r.boundary_tangled) << "the ring (0,0) (1,0) (0,1) (1,1) crosses itself";
+  EXPECT_FALSE(r.untangled) << "no fold-free placement exists";
+  EXPECT_EQ(r.outer_iterations, 0) << "nothing to iterate on";
+  EXPECT_EQ(g.P, before) << "positions must not change";
 }
 
 TEST(UntanglePlanar, FoldFreeInputIsLeftAlone) {
