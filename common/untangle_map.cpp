@@ -173,20 +173,21 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
   return accepted;
 }
 
-}  // namespace
-
-UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
-                           const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                           std::vector<ClosestPoint>& images) {
+// One pass: charts, smoothing/relocation rounds, charts again.
+UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, const Mesh& target,
+                            const AabbTree& tree, const Eigen::MatrixXd& target_normals,
+                            std::vector<ClosestPoint>& images) {
   const int nv = source.num_vertices();
   if (static_cast<int>(images.size()) != nv)
     throw AlgorithmError("untangle_map: " + std::to_string(images.size()) + " images for " +
                          std::to_string(nv) + " source vertices");
   if (options.max_rounds < 0 || options.rings < 0 || options.grow_every < 1 ||
-      options.max_rings < options.rings || options.passes < 1 || options.search_rings < 0)
+      options.max_rings < options.rings || options.passes < 1 || options.search_rings < 0 ||
+      options.repeats < 1 || !(options.repeat_max_fraction >= 0))
     throw UsageError(
         "untangle_map: invalid options (need max_rounds >= 0, 0 <= rings <= "
-        "max_rings, grow_every >= 1, passes >= 1, search_rings >= 0)");
+        "max_rings, grow_every >= 1, passes >= 1, search_rings >= 0, repeats >= 1, "
+        "repeat_max_fraction >= 0)");
   UntangleStats st;
   std::vector<char> flags;
   st.flipped_before = count_flips(source, images, tree, target_normals, &flags);
@@ -328,6 +329,42 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
   st.budget_exhausted = queries > budget;
   // Report with the evaluation's convention (zero-area images are not flips there).
   return finish();
+}
+
+}  // namespace
+
+UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
+                           const AabbTree& tree, const Eigen::MatrixXd& target_normals,
+                           std::vector<ClosestPoint>& images) {
+  const std::vector<ClosestPoint> input = images;
+  UntangleStats st = untangle_pass(options, source, target, tree, target_normals, images);
+  st.passes = 1;
+  UntangleOptions again_options = options;
+  again_options.chart.attempts = 0;
+  const bool repeat =
+      st.flipped_after <= options.repeat_max_fraction * static_cast<double>(source.num_faces());
+  while (repeat && st.passes < options.repeats && st.flipped_after > 0) {
+    const std::vector<ClosestPoint> previous = images;
+    const UntangleStats again =
+        untangle_pass(again_options, source, target, tree, target_normals, images);
+    if (again.flipped_after > st.flipped_after) {
+      images = previous;
+      break;
+    }
+    const bool dropped = again.flipped_after < st.flipped_after;
+    st.flipped_after = again.flipped_after;
+    st.rounds += again.rounds;
+    st.relocated += again.relocated;
+    st.budget_exhausted = st.budget_exhausted || again.budget_exhausted;
+    ++st.passes;
+    if (!dropped) break;
+  }
+  if (st.passes > 1) {
+    st.moved_vertices = 0;
+    for (size_t i = 0; i < images.size(); ++i)
+      if (images[i].face != input[i].face || images[i].point != input[i].point) ++st.moved_vertices;
+  }
+  return st;
 }
 
 }  // namespace xparam

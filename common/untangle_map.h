@@ -56,6 +56,14 @@ struct UntangleOptions {
   long long min_query_budget = 2000000;
   /// Stop after this many rounds without a new lowest flip count.
   int patience = 4;
+  /// Passes at most: the rounds are run again from the result (without the chart step) while
+  /// the flips drop; the outcome is sensitive to its starting state, so a new pass often
+  /// removes more (CGAL cow->bull 39 -> 26 flips, camel->cow 106 -> 50) ...
+  int repeats = 3;
+  /// ... but only when at most this fraction of the source triangles is still flipped after
+  /// the first pass (with more, a pass costs much and rarely helps: david0->david1 has 2.2 %
+  /// left, and repeating took its reproject from 12.0 to 33.4 s).
+  double repeat_max_fraction = 0.01;
 };
 
 struct UntangleStats {
@@ -66,6 +74,7 @@ struct UntangleStats {
   int moved_vertices = 0;         ///< vertices whose image the output changed
   int relocated = 0;              ///< relocation moves accepted
   bool budget_exhausted = false;  ///< stopped because UntangleOptions::query_budget was spent
+  int passes = 0;                 ///< passes run (see UntangleOptions::repeats)
 };
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh

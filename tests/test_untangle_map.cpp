@@ -34,6 +34,43 @@ int flips_of(const Mesh& m, const std::vector<ClosestPoint>& img, const AabbTree
   return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
 }
 
+// Mirrors the images of the vertices within 3 mean edges of the capsule's middle across the
+// plane through that point normal to a tangent direction: the patch's triangles all invert and
+// its rim tears. Returns the patch's vertex count; *pc, *edge, *r: its centre, the mean edge and
+// its radius.
+int mirror_patch(const Mesh& m, const AabbTree& tree, const Eigen::MatrixXd& n,
+                 std::vector<ClosestPoint>& img, Eigen::Vector3d* pc_out, double* edge_out,
+                 double* r_out) {
+  // The vertex nearest the capsule's middle, and the patch of vertices within radius r of it.
+  const Eigen::Vector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
+  const Eigen::Vector3d mid = 0.5 * (lo + hi) + Eigen::Vector3d(0, 0, 0.5 * (hi.z() - lo.z()));
+  int c = 0;
+  for (int v = 1; v < m.num_vertices(); ++v)
+    if ((m.V.row(v).transpose() - mid).norm() < (m.V.row(c).transpose() - mid).norm()) c = v;
+  double edge = 0;
+  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
+  edge /= m.num_faces();
+  const Eigen::Vector3d pc = m.V.row(c).transpose();
+  const double r = 3.0 * edge;
+  // Mirror the patch's images across the plane through pc normal to a tangent direction.
+  const Eigen::Vector3d normal = n.row(img[static_cast<size_t>(c)].face).transpose();
+  const Eigen::Vector3d t =
+      normal.cross(Eigen::Vector3d(0, 1, 0)).norm() > 0.5
+          ? Eigen::Vector3d(normal.cross(Eigen::Vector3d(0, 1, 0)).normalized())
+          : Eigen::Vector3d(normal.cross(Eigen::Vector3d(1, 0, 0)).normalized());
+  int patch = 0;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const Eigen::Vector3d p = m.V.row(v).transpose();
+    if ((p - pc).norm() > r) continue;
+    img[static_cast<size_t>(v)] = tree.closest_point(p - 2.0 * (p - pc).dot(t) * t);
+    ++patch;
+  }
+  *pc_out = pc;
+  *edge_out = edge;
+  *r_out = r;
+  return patch;
+}
+
 }  // namespace
 
 TEST(MapOrientation, TriangleOrientationAgainstAPlane) {
@@ -91,6 +128,40 @@ TEST(UntangleMap, RemovesPlantedFolds) {
   EXPECT_LT(st.moved_vertices, m.num_vertices() / 4) << "untangling should stay local";
 }
 
+TEST(UntangleMap, RepeatedPassesNeverAddFlips) {
+  // A mirrored patch, untangled by a single smoothing/relocation round so that the first pass
+  // leaves flips: further passes (from its result) may only lower the count, and are skipped when
+  // more than repeat_max_fraction of the triangles are left flipped.
+  Mesh m = make_capsule().mesh;
+  AabbTree tree(m);
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+  double edge = 0, r = 0;
+  Eigen::Vector3d pc;
+  ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
+  UntangleOptions one;
+  one.chart.attempts = 0;
+  one.max_rounds = 1;
+  one.repeats = 1;
+  std::vector<ClosestPoint> a = img;
+  const UntangleStats sa = untangle_map(one, m, m, tree, n, a);
+  ASSERT_GT(sa.flipped_after, 0) << "one round should leave flips for the test to mean anything";
+  EXPECT_EQ(sa.passes, 1) << "repeats = 1 runs one pass";
+  UntangleOptions three = one;
+  three.repeats = 3;
+  three.repeat_max_fraction = 1.0;
+  std::vector<ClosestPoint> b = img;
+  const UntangleStats sb = untangle_map(three, m, m, tree, n, b);
+  EXPECT_GT(sb.passes, 1) << "flips were left, so a second pass should run";
+  EXPECT_LE(sb.flipped_after, sa.flipped_after) << "a repeated pass must never add flips";
+  EXPECT_EQ(sb.flipped_after, flips_of(m, b, tree, n)) << "the count must describe the map";
+  UntangleOptions capped = three;
+  capped.repeat_max_fraction = 0.0;
+  std::vector<ClosestPoint> c = img;
+  const UntangleStats sc = untangle_map(capped, m, m, tree, n, c);
+  EXPECT_EQ(sc.passes, 1) << "with flips above repeat_max_fraction no pass is repeated";
+}
+
 TEST(UntangleMap, DisabledAndBadOptions) {
   Mesh m = make_capsule().mesh;
   AabbTree tree(m);
@@ -107,6 +178,10 @@ TEST(UntangleMap, DisabledAndBadOptions) {
   UntangleOptions bad;
   bad.passes = 0;
   EXPECT_THROW(untangle_map(bad, m, m, tree, n, copy), UsageError) << "passes = 0 must be refused";
+  UntangleOptions no_repeats;
+  no_repeats.repeats = 0;
+  EXPECT_THROW(untangle_map(no_repeats, m, m, tree, n, copy), UsageError)
+      << "repeats = 0 must be refused";
   std::vector<ClosestPoint> short_images(3);
   EXPECT_THROW(untangle_map(UntangleOptions(), m, m, tree, n, short_images), AlgorithmError)
       << "an image count that does not match the source must be refused";
@@ -119,30 +194,9 @@ TEST(ChartUntangle, UnfoldsAMirroredPatchInAChart) {
   AabbTree tree(m);
   Eigen::MatrixXd n = face_unit_normals(m);
   std::vector<ClosestPoint> img = identity_images(m, tree);
-  // The vertex nearest the capsule's middle, and the patch of vertices within radius r of it.
-  const Eigen::Vector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
-  const Eigen::Vector3d mid = 0.5 * (lo + hi) + Eigen::Vector3d(0, 0, 0.5 * (hi.z() - lo.z()));
-  int c = 0;
-  for (int v = 1; v < m.num_vertices(); ++v)
-    if ((m.V.row(v).transpose() - mid).norm() < (m.V.row(c).transpose() - mid).norm()) c = v;
-  double edge = 0;
-  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
-  edge /= m.num_faces();
-  const Eigen::Vector3d pc = m.V.row(c).transpose();
-  const double r = 3.0 * edge;
-  // Mirror the patch's images across the plane through pc normal to a tangent direction.
-  const Eigen::Vector3d normal = n.row(img[static_cast<size_t>(c)].face).transpose();
-  const Eigen::Vector3d t =
-      normal.cross(Eigen::Vector3d(0, 1, 0)).norm() > 0.5
-          ? Eigen::Vector3d(normal.cross(Eigen::Vector3d(0, 1, 0)).normalized())
-          : Eigen::Vector3d(normal.cross(Eigen::Vector3d(1, 0, 0)).normalized());
-  int patch = 0;
-  for (int v = 0; v < m.num_vertices(); ++v) {
-    const Eigen::Vector3d p = m.V.row(v).transpose();
-    if ((p - pc).norm() > r) continue;
-    img[static_cast<size_t>(v)] = tree.closest_point(p - 2.0 * (p - pc).dot(t) * t);
-    ++patch;
-  }
+  double edge = 0, r = 0;
+  Eigen::Vector3d pc;
+  const int patch = mirror_patch(m, tree, n, img, &pc, &edge, &r);
   ASSERT_GE(patch, 10) << "the mirrored patch should hold a few rings of vertices";
   const int before = flips_of(m, img, tree, n);
   ASSERT_GT(before, 10) << "mirroring a patch should flip its triangles";

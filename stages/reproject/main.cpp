@@ -40,9 +40,9 @@ int main(int argc, char** argv) {
                   "also relocate by short moves toward the neighbours' images");
   stage.add_param("--untangle-budget", opt.untangle.query_budget,
                   "flip tests per source vertex the untangling may spend in total");
-  stage.add_param("--untangle-repeats", opt.untangle_repeats,
+  stage.add_param("--untangle-repeats", opt.untangle.repeats,
                   "untangling passes at most, each from the last one's result, while flips drop");
-  stage.add_param("--untangle-repeat-max-fraction", opt.untangle_repeat_max_fraction,
+  stage.add_param("--untangle-repeat-max-fraction", opt.untangle.repeat_max_fraction,
                   "repeat only when at most this fraction of triangles is still flipped");
   stage.add_param("--untangle-patience", opt.untangle.patience,
                   "stop after this many rounds without a new lowest flip count");
@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
              std::to_string(r.untangle.rounds) + " rounds, " +
              std::to_string(r.untangle.moved_vertices) + " vertices moved (" +
              std::to_string(r.untangle.relocated) + " relocations, " +
-             std::to_string(r.untangle_passes) + " pass(es))" +
+             std::to_string(r.untangle.passes) + " pass(es))" +
              (r.untangle.budget_exhausted ? ", work budget spent" : ""));
     Provenance prov("xparam-reproject", json(opt));
     prov.add_input("smoothed", smoothed_path);
@@ -128,7 +128,7 @@ int main(int argc, char** argv) {
                                     {"optimised_untangled", ch.optimised_untangled},
                                     {"moved_vertices", ch.moved_vertices}}},
                                   {"untangle_rounds", r.untangle.rounds},
-                                  {"untangle_passes", r.untangle_passes},
+                                  {"untangle_passes", r.untangle.passes},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},
                                   {"untangle_relocations", r.untangle.relocated},
                                   {"untangle_budget_exhausted", r.untangle.budget_exhausted}});

@@ -16,12 +16,6 @@ struct ReprojectOptions {
   /// After the projection, flipped image triangles are removed by local smoothing on the
   /// target (common/untangle_map.h); max_rounds = 0 disables it.
   UntangleOptions untangle;
-  /// Untangling passes at most, each from the previous one's result, while flips decrease
-  /// (the repeated passes run untangle_map's rounds without its chart step).
-  int untangle_repeats = 3;
-  /// ... only when at most this fraction of the source triangles is still flipped after the
-  /// first pass.
-  double untangle_repeat_max_fraction = 0.01;
 };
 
 struct ReprojectResult {
@@ -29,7 +23,6 @@ struct ReprojectResult {
   double max_distance = 0;  ///< largest distance moved onto the surface
   double mean_distance = 0;
   UntangleStats untangle;
-  int untangle_passes = 1;  ///< passes run
 };
 
 /// positions: #Vs by 3 deformed source vertices; source: the source mesh (#Vs vertices; its
@@ -45,8 +38,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChartUntangleOptions, attempts, rings, ring_s
                                    max_move, work_budget, max_cluster_vertices)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, grow_every, max_rings,
                                    passes, search_rings, max_search_rings, fine_candidates,
-                                   max_candidates, query_budget, min_query_budget, patience)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, untangle_repeats,
-                                   untangle_repeat_max_fraction)
+                                   max_candidates, query_budget, min_query_budget, patience,
+                                   repeats, repeat_max_fraction)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle)
 
 }  // namespace xparam
