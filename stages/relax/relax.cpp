@@ -8,7 +8,6 @@
 #include <iomanip>
 #include <memory>
 #include <sstream>
-#include <thread>
 
 #include "common/disk_embedding.h"
 #include "common/errors.h"
@@ -165,30 +164,10 @@ void reweight(Side& s, const RelaxOptions& o, const std::string& label, int it) 
   }
 }
 
-// Runs a() and then b(), or, with `split`, b() on a second thread while a() runs. The two
-// must touch disjoint state. a's exception takes precedence (as if run one after the other).
+// Runs a() and b(), on two threads with `split`. The two must touch disjoint state; a's
+// exception takes precedence (parallel_for's rule).
 void run_pair(bool split, const std::function<void()>& a, const std::function<void()>& b) {
-  if (!split) {
-    a();
-    b();
-    return;
-  }
-  std::exception_ptr ea, eb;
-  std::thread helper([&] {
-    try {
-      b();
-    } catch (...) {
-      eb = std::current_exception();
-    }
-  });
-  try {
-    a();
-  } catch (...) {
-    ea = std::current_exception();
-  }
-  helper.join();
-  if (ea) std::rethrow_exception(ea);
-  if (eb) std::rethrow_exception(eb);
+  parallel_for(2, split ? 2 : 1, [&](int k) { k == 0 ? a() : b(); });
 }
 
 // Parts below this many source + target local vertices never split their two disks over two
