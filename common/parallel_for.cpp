@@ -32,4 +32,9 @@ void parallel_for(int n, int threads, const std::function<void(int)>& work) {
     if (e) std::rethrow_exception(e);
 }
 
+void parallel_invoke(const std::vector<std::function<void()>>& tasks, int threads) {
+  parallel_for(static_cast<int>(tasks.size()), threads,
+               [&](int k) { tasks[static_cast<size_t>(k)](); });
+}
+
 }  // namespace xparam

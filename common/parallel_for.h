@@ -2,6 +2,7 @@
 #pragma once
 
 #include <functional>
+#include <vector>
 
 namespace xparam {
 
@@ -9,5 +10,9 @@ namespace xparam {
 /// throw, the exception of the lowest k is rethrown after all have finished, so the error a
 /// caller sees does not depend on scheduling.
 void parallel_for(int n, int threads, const std::function<void(int)>& work);
+
+/// Runs every task on `threads` threads, with parallel_for's rule: the exception of the first
+/// failing task in list order is rethrown after all have finished.
+void parallel_invoke(const std::vector<std::function<void()>>& tasks, int threads);
 
 }  // namespace xparam

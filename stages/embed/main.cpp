@@ -53,8 +53,7 @@ int main(int argc, char** argv) {
         [&] { S = load_mesh(source_path, MeshLoadOptions()); },
         [&] { T = load_mesh(target_path, MeshLoadOptions()); },
     };
-    parallel_for(static_cast<int>(reads.size()), o.threads,
-                 [&](int k) { reads[static_cast<size_t>(k)](); });
+    parallel_invoke(reads, o.threads);
     const double t_read = clock.seconds();
     require_made_from(doc, parts_path, "source_mesh", source_path, S.sha256);
     require_made_from(doc, parts_path, "target_mesh", target_path, T.sha256);

@@ -92,8 +92,7 @@ int main(int argc, char** argv) {
         [&] { tsk_sha = sha256_file(tsk_path); },
         [&] { match_sha = sha256_file(match_path); },
     };
-    parallel_for(static_cast<int>(reads.size()), o.threads,
-                 [&](int k) { reads[static_cast<size_t>(k)](); });
+    parallel_invoke(reads, o.threads);
     const double t_read = clock.seconds();
     require_made_from(parts_doc, parts_path, "source_mesh", source_path, S.sha256);
     require_made_from(parts_doc, parts_path, "target_mesh", target_path, T.sha256);
@@ -124,8 +123,7 @@ int main(int argc, char** argv) {
           tsk = parse_fields(tsk_path, [&] { return skeleton_from_json(tsk_doc, tsk_path); });
         },
     };
-    parallel_for(static_cast<int>(parses.size()), o.threads,
-                 [&](int k) { parses[static_cast<size_t>(k)](); });
+    parallel_invoke(parses, o.threads);
     SkeletonMatch match = parse_fields(
         match_path, [&] { return skeleton_match_from_json(match_doc, match_path, ssk, tsk); });
 

@@ -167,7 +167,7 @@ void reweight(Side& s, const RelaxOptions& o, const std::string& label, int it) 
 // Runs a() and b(), on two threads with `split`. The two must touch disjoint state; a's
 // exception takes precedence (parallel_for's rule).
 void run_pair(bool split, const std::function<void()>& a, const std::function<void()>& b) {
-  parallel_for(2, split ? 2 : 1, [&](int k) { k == 0 ? a() : b(); });
+  parallel_invoke({a, b}, split ? 2 : 1);
 }
 
 // Parts below this many source + target local vertices never split their two disks over two
