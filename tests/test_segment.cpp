@@ -386,6 +386,74 @@ TEST(SegmentSkeleton, SplitAtCutsGivesPiecesPerFeature) {
     EXPECT_NE(pieces.cut_sides[c][0], pieces.cut_sides[c][1]) << "cut " << c << " separates";
 }
 
+namespace {
+// A path of two branches 0 -> hub -> tip along X, the hub at x = hub_x carrying a filtered spur.
+struct HubPath {
+  Skeleton s;
+  SkeletonPath path;
+  std::vector<int> degree;
+};
+HubPath hub_path(double hub_x, double length, double hub_radius, double start_radius) {
+  HubPath h;
+  const double xs[] = {0, hub_x, length};
+  for (int i = 0; i < 4; ++i) {
+    SkeletonNode n;
+    n.id = i;
+    n.position = i < 3 ? Eigen::Vector3d(xs[i], 0, 0) : Eigen::Vector3d(hub_x, 0.3, 0);
+    n.radius = i == 0 ? start_radius : (i == 1 ? hub_radius : 0.2);
+    h.s.nodes.push_back(n);
+  }
+  auto branch = [&](int a, int b) {
+    SkeletonBranch br;
+    br.id = static_cast<int>(h.s.branches.size());
+    br.nodes = {a, b};
+    br.length =
+        (h.s.nodes[static_cast<size_t>(b)].position - h.s.nodes[static_cast<size_t>(a)].position)
+            .norm();
+    br.arc = {0, br.length};
+    h.s.branches.push_back(br);
+  };
+  branch(0, 1);
+  branch(1, 2);
+  branch(1, 3);  // the filtered spur
+  h.degree = {3, 3, 1, 1};
+  h.path.branches = {0, 1};
+  h.path.reversed = {0, 0};
+  h.path.offset = {0, hub_x};
+  h.path.start = 0;
+  h.path.end = 2;
+  h.path.length = length;
+  h.path.terminal = true;
+  return h;
+}
+}  // namespace
+
+TEST(SegmentSkeleton, CutsMoveOffHubsWhereFilteredBranchesHang) {
+  const HubPath h = hub_path(5, 10, 1, 1);
+  // On the hub, or within one radius of it: moved to the window's inner edge.
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(h.s, h.path, h.degree, 5.0, true, 1.0), 4.0)
+      << "a cut on the hub must move toward the inner end";
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(h.s, h.path, h.degree, 5.5, true, 1.0), 4.0)
+      << "a cut just past the hub must move back before it";
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(h.s, h.path, h.degree, 5.0, false, 1.0), 6.0)
+      << "with the inner end at the path's end the cut moves the other way";
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(h.s, h.path, h.degree, 7.0, true, 1.0), 7.0)
+      << "a cut clear of the hub must not move";
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(h.s, h.path, h.degree, 5.0, true, 0.0), 5.0)
+      << "clearance 0 disables the rule";
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(h.s, h.path, h.degree, 5.0, true, 2.0), 3.0)
+      << "the window scales with the clearance";
+  // A hub near the inner end: moving inward would come within one radius of the path's start,
+  // so the cut moves outward past the hub instead.
+  const HubPath near = hub_path(1.5, 10, 1, 1);
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(near.s, near.path, near.degree, 1.5, true, 1.0), 2.5)
+      << "a hub next to the inner end must send the cut outward";
+  // A hub whose window covers the whole path: nowhere to go, the cut stays.
+  const HubPath wide = hub_path(5, 10, 6, 1);
+  EXPECT_DOUBLE_EQ(move_cut_off_hubs(wide.s, wide.path, wide.degree, 5.0, true, 1.0), 5.0)
+      << "with no admissible position the cut must stay";
+}
+
 TEST(Segment, QuadrupedAndRigidCopy) {
   const TransformedShape moved = transform_shape(quadruped(), rigid(7));
   const Pair p = quadruped_with(moved.shape);

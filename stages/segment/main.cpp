@@ -92,6 +92,11 @@ int main(int argc, char** argv) {
                  "(0.5: the centre)")
       ->check(CLI::Range(0.01, 0.99));
   stage
+      .add_param("--hub-clearance", o.hub_clearance,
+                 "Move a cut that lies closer than this many node radii to a node where filtered "
+                 "branches hang toward the path's inner end (0: off)")
+      ->check(CLI::Range(0.0, 10.0));
+  stage
       .add_param("--boundary-smoothing", o.boundary_smoothing,
                  "Smoothing passes of the skeleton parameter before the cut level line is taken")
       ->check(CLI::Range(0, 1000));

@@ -43,6 +43,7 @@ void check_options(const SegmentOptions& o) {
   if (!(o.min_internal_length >= 0 && o.min_internal_length < 1))
     bad("min_internal_length must be in [0, 1)");
   if (!(o.cut_position > 0 && o.cut_position < 1)) bad("cut_position must be in (0, 1)");
+  if (!(o.hub_clearance >= 0 && o.hub_clearance <= 10)) bad("hub_clearance must be in [0, 10]");
   if (o.boundary_smoothing < 0) bad("boundary_smoothing must be >= 0");
   if (!(o.cut_snap >= 0 && o.cut_snap <= 5)) bad("cut_snap must be in [0, 5]");
   if (!(o.overlap >= 0 && o.overlap <= 5)) bad("overlap must be in [0, 5]");
@@ -356,7 +357,9 @@ Segmentation run_segment(const SegmentOptions& o, const Mesh& source, const Mesh
       else
         inner =
             ecc[static_cast<size_t>(p.end)] < ecc[static_cast<size_t>(p.start)] ? p.end : p.start;
-      at = {inner == p.start ? o.cut_position * p.length : (1 - o.cut_position) * p.length};
+      const double a0 =
+          inner == p.start ? o.cut_position * p.length : (1 - o.cut_position) * p.length;
+      at = {move_cut_off_hubs(ss, p, sdeg, a0, inner == p.start, o.hub_clearance)};
     }
     for (double a : at) {
       SourceCut c;

@@ -14,7 +14,10 @@
 //     nodes) is cut at arc length cut_position * length from its inner end (the junction end of a
 //     terminal path; for a path between junctions, the end of smaller eccentricity, i.e. closer to
 //     the skeleton's centre). Paths between junctions shorter than min_internal_length * D are not
-//     cut (their junctions form one hub). A path that returns to its start is cut at 1/3 and 2/3.
+//     cut (their junctions form one hub). A cut that would fall within hub_clearance node radii
+//     of a node inside the path where filtered branches hang (a head's junction with its ears
+//     and jaw) moves off it toward the inner end (see move_cut_off_hubs), so a hub is never
+//     split between two parts. A path that returns to its start is cut at 1/3 and 2/3.
 //     Each cut is transferred to the target skeleton through match.source_to_target (the two
 //     bracketing nodes' images, interpolated when they lie on one target branch).
 //  3. Pieces. Each skeleton, split at its cut points, falls into pieces (one per feature node of
@@ -86,6 +89,10 @@ struct SegmentOptions {
   double min_internal_length = 0.06;
   /// Where each main path is cut, as a fraction of its length from its inner end (0.5: centre).
   double cut_position = 0.5;
+  /// A cut closer than this many node radii (along the path) to a node inside the path where
+  /// filtered branches hang is moved off it toward the path's inner end, so a hub (a head with
+  /// its ears and jaw) is never split between two parts; 0 disables.
+  double hub_clearance = 1.0;
   /// Jacobi passes smoothing the skeleton parameter t before the cut level line is taken.
   int boundary_smoothing = 10;
   /// Each cut boundary then moves to the shortest edge loop around the cut axis within this
@@ -102,7 +109,7 @@ struct SegmentOptions {
   int matching_points = 1;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(SegmentOptions, min_terminal_length, min_terminal_share,
-                                   drop_unmatched, min_internal_length, cut_position,
+                                   drop_unmatched, min_internal_length, cut_position, hub_clearance,
                                    boundary_smoothing, cut_snap, overlap, overlap_min_rings,
                                    min_part_faces, matching_points)
 

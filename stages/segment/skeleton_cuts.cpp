@@ -271,6 +271,38 @@ CutPoint cut_on_path(const Skeleton& s, const SkeletonPath& path, double arc) {
   return cut_at(s, b, path.reversed[i] ? len - local : local);
 }
 
+double move_cut_off_hubs(const Skeleton& s, const SkeletonPath& p, const std::vector<int>& degree,
+                         double arc, bool inner_at_start, double clearance) {
+  if (clearance <= 0 || p.branches.size() < 2) return arc;
+  std::vector<std::pair<double, double>> windows;  // [lo, hi] in arc length from p.start
+  for (size_t i = 1; i < p.branches.size(); ++i) {
+    const SkeletonBranch& b = s.branches[static_cast<size_t>(p.branches[i])];
+    const int node = p.reversed[i] ? b.nodes.back() : b.nodes.front();
+    if (degree[static_cast<size_t>(node)] < 3) continue;
+    const double m = clearance * s.nodes[static_cast<size_t>(node)].radius;
+    windows.push_back({p.offset[i] - m, p.offset[i] + m});
+  }
+  // Nor may the cut come near the path's own ends (their junctions are hubs too).
+  const double lo = std::max(0.1 * p.length,
+                             clearance * s.nodes[static_cast<size_t>(p.start)].radius),
+               hi = std::min(0.9 * p.length,
+                             p.length - clearance * s.nodes[static_cast<size_t>(p.end)].radius);
+  auto inside = [&](double a) {
+    for (const auto& w : windows)
+      if (a > w.first && a < w.second) return true;
+    return false;
+  };
+  if (!inside(arc)) return arc;
+  for (int dir : {inner_at_start ? -1 : 1, inner_at_start ? 1 : -1}) {
+    double a = arc;
+    for (size_t guard = 0; guard <= windows.size() && inside(a); ++guard)
+      for (const auto& w : windows)
+        if (a > w.first && a < w.second) a = dir < 0 ? w.first : w.second;
+    if (!inside(a) && a >= lo && a <= hi) return a;
+  }
+  return arc;
+}
+
 CutPoint transfer_cut(const Skeleton& source, const Skeleton& target, const SkeletonMatch& match,
                       const CutPoint& cut) {
   const SkeletonBranch& b = source.branches.at(static_cast<size_t>(cut.branch));

@@ -57,6 +57,19 @@ CutPoint cut_on_path(const Skeleton& s, const SkeletonPath& path, double arc);
 /// The point at (branch, t) with its tangent and nearest node.
 CutPoint cut_at(const Skeleton& s, int branch, double t);
 
+/// A cut at path arc length `arc` (measured from path.start; the inner end is path.start if
+/// inner_at_start), moved off the nodes inside the path where filtered branches hang (nodes of
+/// `degree` >= 3 on the original skeleton, which have degree 2 on the filtered one): a cut
+/// within `clearance` node radii of such a node would split a hub (a head with its ears and
+/// jaw, a paw with its toes) between two parts, and whichever side of the cut the node falls on
+/// takes the hub's filtered branches with it, which need not agree between the two meshes. The
+/// cut moves toward the inner end, past the node's window (so the hub stays with the outer
+/// part); if that leaves the middle 80 % of the path or comes within `clearance` radii of one of
+/// its ends, it moves outward instead; if both fail, or clearance <= 0, `arc` is returned.
+double move_cut_off_hubs(const Skeleton& s, const SkeletonPath& path,
+                         const std::vector<int>& degree, double arc, bool inner_at_start,
+                         double clearance);
+
 /// Transfers a source cut to the target: the two source nodes bracketing the cut are mapped by
 /// match.source_to_target; if both images lie on the same target branch the image parameter is
 /// interpolated, otherwise the nearer node's image is taken.
