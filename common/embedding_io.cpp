@@ -144,11 +144,15 @@ EmbeddedSide side_from_json(const json& j, const std::string& path, const std::s
 
 json embedding_to_json(const Embedding& e) {
   json parts = json::array();
-  for (const auto& p : e.parts)
-    parts.push_back({{"id", p.id},
-                     {"source", side_to_json(p.source)},
-                     {"target", side_to_json(p.target)},
-                     {"matching_angles", p.matching_angles}});
+  for (const auto& p : e.parts) {
+    json pj = {{"id", p.id},
+               {"source", side_to_json(p.source)},
+               {"target", side_to_json(p.target)},
+               {"matching_angles", p.matching_angles},
+               {"twist", p.twist}};
+    if (!p.twist_energy.empty()) pj["twist_energy"] = p.twist_energy;
+    parts.push_back(std::move(pj));
+  }
   return {{"schema", schema_tag("embedding", kEmbeddingSchemaMajor)},
           {"source_mesh", {{"vertices", e.source_vertices}, {"faces", e.source_faces}}},
           {"target_mesh", {{"vertices", e.target_vertices}, {"faces", e.target_faces}}},
@@ -180,6 +184,9 @@ Embedding embedding_from_json(const json& doc, const std::string& path) {
                                 e.target_vertices, e.target_faces);
       if (pj.contains("matching_angles"))
         p.matching_angles = pj.at("matching_angles").get<std::vector<double>>();
+      if (pj.contains("twist")) p.twist = pj.at("twist").get<double>();
+      if (pj.contains("twist_energy"))
+        p.twist_energy = pj.at("twist_energy").get<std::vector<double>>();
       e.parts.push_back(std::move(p));
     }
     return e;

@@ -54,6 +54,12 @@ struct EmbeddedPart {
   int id = 0;
   EmbeddedSide source, target;
   std::vector<double> matching_angles;  ///< per matching point of the part, radians
+  /// Rotation (radians, counter-clockwise) applied to the target disk after the matching points
+  /// placed it (embed's twist search; 0: none), so the target's first matching point sits at
+  /// matching_angles[0] + twist.
+  double twist = 0;
+  /// Mean composite distortion before and after the twist (empty: no search was run).
+  std::vector<double> twist_energy;
 };
 
 struct Embedding {

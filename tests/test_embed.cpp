@@ -20,6 +20,7 @@
 #include "common/sha256.h"
 #include "common/synthetic_shapes.h"
 #include "stages/embed/embed.h"
+#include "stages/embed/twist_search.h"
 #include "test_support.h"
 
 using namespace xparam;
@@ -71,7 +72,6 @@ Mesh planar_grid(int n, double jitter_amount = 0.25) {
     }
   return m;
 }
-
 
 Eigen::MatrixXd loop_points(const PartMesh& pm) {
   Eigen::MatrixXd P(static_cast<Eigen::Index>(pm.circle.size()), 3);
@@ -153,9 +153,9 @@ TEST(DiskSolver, AffineBoundaryReproducesAffineInteriorForEverySolver) {
   Eigen::MatrixXd expect(m.num_vertices(), 2);
   for (int i = 0; i < m.num_vertices(); ++i)
     expect.row(i) = (A * m.V.row(i).head<2>().transpose() + t).transpose();
-  for (auto kind : {DiskSolverKind::kSparseLU, DiskSolverKind::kGmresStaleLU,
-                    DiskSolverKind::kBiCGSTABStaleLU, DiskSolverKind::kGmresStaleLDLT,
-                    DiskSolverKind::kLdu, DiskSolverKind::kGmresStaleLdu}) {
+  for (auto kind :
+       {DiskSolverKind::kSparseLU, DiskSolverKind::kGmresStaleLU, DiskSolverKind::kBiCGSTABStaleLU,
+        DiskSolverKind::kGmresStaleLDLT, DiskSolverKind::kLdu, DiskSolverKind::kGmresStaleLdu}) {
     DiskSolverOptions o;
     o.kind = kind;
     DiskSolver solver(w, boundary, o);
@@ -441,4 +441,108 @@ TEST(EmbedCli, RunsAndChecksProvenance) {
                                     &out);
   EXPECT_EQ(rc, 3) << "a source mesh other than the one of parts.json must give exit 3: " << out;
   EXPECT_NE(out.find("parts.json"), std::string::npos) << "the message names parts.json: " << out;
+}
+
+// ---- Twist search ---------------------------------------------------------------------------
+
+namespace {
+
+// A disk-like part: a polar grid (rings x sectors) over an ellipse with a bump, so no rotation
+// but the identity maps it onto itself within +-90 degrees; uv = the polar grid on the unit disk.
+struct TwistPart {
+  PartMesh pm;
+  Eigen::MatrixXd uv;
+};
+
+TwistPart twist_part(bool round) {
+  const int rings = 12, sectors = 64;
+  TwistPart t;
+  const int nv = 1 + rings * sectors;
+  t.pm.mesh.V.resize(nv, 3);
+  t.uv.resize(nv, 2);
+  t.pm.mesh.V.row(0) << 0, 0, round ? 0.0 : 0.2;
+  t.uv.row(0) << 0, 0;
+  for (int r = 1; r <= rings; ++r)
+    for (int s = 0; s < sectors; ++s) {
+      const double rho = static_cast<double>(r) / rings, th = 2 * M_PI * s / sectors;
+      const int v = 1 + (r - 1) * sectors + s;
+      const double bump = std::exp(-8 * ((rho * std::cos(th) - 0.5) * (rho * std::cos(th) - 0.5) +
+                                         (rho * std::sin(th) - 0.2) * (rho * std::sin(th) - 0.2)));
+      if (round)
+        t.pm.mesh.V.row(v) << rho * std::cos(th), rho * std::sin(th), 0;
+      else
+        t.pm.mesh.V.row(v) << rho * std::cos(th), 0.6 * rho * std::sin(th),
+            0.2 * (1 - rho * rho) + 0.3 * bump;
+      t.uv.row(v) << rho * std::cos(th), rho * std::sin(th);
+    }
+  std::vector<Eigen::Vector3i> faces;
+  for (int s = 0; s < sectors; ++s) faces.push_back({0, 1 + s, 1 + (s + 1) % sectors});
+  for (int r = 1; r < rings; ++r)
+    for (int s = 0; s < sectors; ++s) {
+      const int a = 1 + (r - 1) * sectors + s, b = 1 + (r - 1) * sectors + (s + 1) % sectors;
+      const int c = a + sectors, d = b + sectors;
+      faces.push_back({a, c, d});
+      faces.push_back({a, d, b});
+    }
+  t.pm.mesh.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f)
+    t.pm.mesh.F.row(static_cast<Eigen::Index>(f)) = faces[f];
+  t.pm.num_real_vertices = nv;
+  t.pm.num_real_faces = static_cast<int>(faces.size());
+  t.pm.global_vertex.resize(static_cast<size_t>(nv));
+  for (int v = 0; v < nv; ++v) t.pm.global_vertex[static_cast<size_t>(v)] = v;
+  t.pm.temporary_loop.assign(static_cast<size_t>(nv), -1);
+  t.pm.global_face.resize(faces.size());
+  for (size_t f = 0; f < faces.size(); ++f) t.pm.global_face[f] = static_cast<int>(f);
+  for (int s = 0; s < sectors; ++s) t.pm.circle.push_back(1 + (rings - 1) * sectors + s);
+  t.pm.open_loop = 0;
+  return t;
+}
+
+}  // namespace
+
+TEST(TwistSearch, RecoversTheRotationOfATwistedTargetDisk) {
+  const TwistPart p = twist_part(false);
+  for (double deg : {-30.0, -8.0, 20.0, 41.0}) {
+    // The target is the same surface with its disk turned by -deg: turning it back is right.
+    const Eigen::MatrixXd target_uv = rotate_uv(p.uv, -deg * M_PI / 180);
+    const TwistSearchResult r = twist_search(p.pm, p.uv, p.pm, target_uv);
+    EXPECT_NEAR(r.best_angle * 180 / M_PI, deg, 0.8)
+        << "twist of " << deg << " degrees: wrong minimiser";
+    // Small twists of a near-round part barely change the energy: applied from 20 degrees.
+    if (std::abs(deg) >= 20) {
+      ASSERT_TRUE(r.applied) << deg << " degrees: not applied (energy " << r.energy_at_zero
+                             << " -> " << r.energy << ")";
+      EXPECT_EQ(r.angle, r.best_angle) << "applied angle differs from the minimiser";
+    }
+    EXPECT_LT(r.energy, r.energy_at_zero) << deg << " degrees: the energy must drop";
+    EXPECT_NEAR(r.energy, 4.0, 0.3) << deg << " degrees: an isometry has energy 4";
+  }
+}
+
+TEST(TwistSearch, LeavesAnAlignedOrRoundPartAlone) {
+  const TwistPart p = twist_part(false);
+  const TwistSearchResult same = twist_search(p.pm, p.uv, p.pm, p.uv);
+  EXPECT_FALSE(same.applied) << "an aligned part was turned by " << same.angle * 180 / M_PI;
+  EXPECT_EQ(same.angle, 0.0) << "angle must be 0 when not applied";
+  EXPECT_NEAR(same.energy_at_zero, 4.0, 1e-6) << "the identity has energy 4";
+  const TwistPart round = twist_part(true);
+  const Eigen::MatrixXd turned = rotate_uv(round.uv, 0.3);
+  const TwistSearchResult r = twist_search(round.pm, round.uv, round.pm, turned);
+  EXPECT_FALSE(r.applied && std::abs(r.angle) > 0.2)
+      << "a flat round disk has no preferred rotation, yet it was turned by "
+      << r.angle * 180 / M_PI << " degrees";
+}
+
+TEST(TwistSearch, RefusesMismatchedInputs) {
+  const TwistPart p = twist_part(false);
+  EXPECT_THROW(twist_search(p.pm, p.uv.topRows(3), p.pm, p.uv), InvalidInputError)
+      << "short source uv accepted";
+  EXPECT_THROW(twist_search(p.pm, p.uv, p.pm, Eigen::MatrixXd::Zero(p.uv.rows(), 3)),
+               InvalidInputError)
+      << "3-column target uv accepted";
+  TwistSearchOptions bad;
+  bad.step = 0;
+  EXPECT_THROW(twist_search(p.pm, p.uv, p.pm, p.uv, bad), InvalidInputError)
+      << "zero step accepted";
 }

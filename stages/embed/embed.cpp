@@ -241,6 +241,25 @@ Embedding run_embed(const EmbedOptions& options, const Segmentation& seg, const 
   });
   for (auto& e : errors)
     if (e) std::rethrow_exception(e);
+  if (options.twist_search) {
+    // Turn the target disks of parts with one automatic matching point (see twist_search.h).
+    parallel_for(np, options.threads, [&](int k) {
+      const Part& p = seg.parts[static_cast<size_t>(k)];
+      if (p.matching_points.size() != 1 || p.matching_points[0].origin != "auto") return;
+      EmbeddedPart& ep = emb.parts[static_cast<size_t>(k)];
+      const TwistSearchResult tw =
+          twist_search(ms[static_cast<size_t>(k)], ep.source.uv, mt[static_cast<size_t>(k)],
+                       ep.target.uv, options.twist);
+      ep.twist = tw.angle;
+      ep.twist_energy = {tw.energy_at_zero, tw.applied ? tw.energy : tw.energy_at_zero};
+      if (tw.applied) ep.target.uv = rotate_uv(ep.target.uv, tw.angle);
+    });
+    for (const auto& p : emb.parts)
+      if (!p.twist_energy.empty())
+        log_verbose("part " + std::to_string(p.id) + ": target disk turned by " +
+                    fmt(p.twist * 180 / M_PI) + " degrees (composite distortion " +
+                    fmt(p.twist_energy[0]) + " -> " + fmt(p.twist_energy[1]) + ")");
+  }
   for (const auto& p : emb.parts)
     for (int s = 0; s < 2; ++s) {
       const EmbedSideStats& st = s == 0 ? p.source.stats : p.target.stats;

@@ -1,7 +1,8 @@
 // Initial embedding of every part pair on the unit disk (thesis §3.4.1, eqs. 3.1-3.7):
 // mean-value (Floater) embedding with the open boundary on the circle by arc length, rotated so
 // the matching points sit at the same angles on both sides, then a few Yoshizawa-Belyaev-Seidel
-// stretch iterations.
+// stretch iterations; then each target disk is turned by the rotation that least distorts
+// the composite map (twist_search.h).
 #pragma once
 
 #include <string>
@@ -12,6 +13,7 @@
 #include "common/mesh.h"
 #include "common/part_mesh.h"
 #include "common/parts.h"
+#include "stages/embed/twist_search.h"
 
 namespace xparam {
 
@@ -31,11 +33,16 @@ struct EmbedOptions {
   /// 111k-vertex subdivided cat pair 4.1 s against 4.4 s and 8.2 s; the 210k-vertex subdivided
   /// david pair (two threads) 12.8 s against 13.3 s and 30.5 s.
   std::string solver = "ldu";
+  /// Turn each target disk by the rotation that makes the part's composite map least
+  /// distorted (twist_search.h), for parts with one automatic matching point; the skeleton-based
+  /// matching point then only picks the basin. User matching points are never moved.
+  bool twist_search = true;
+  TwistSearchOptions twist;
   /// Worker threads over the part sides (results do not depend on it).
   int threads = 2;
 };
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(EmbedOptions, stretch_iterations, stretch_min_decrease, solver,
-                                   threads)
+                                   twist_search, twist, threads)
 
 /// Embeds one local disk: `circle_uv` #circle by 2 positions of pm.circle (on the unit circle,
 /// counter-clockwise). Returns the side with uv and stats filled. Throws AlgorithmError naming

@@ -36,12 +36,27 @@ int main(int argc, char** argv) {
                 "this fraction (one that does not lower it is undone)");
   app.add_param("--solver", o.solver,
                 "Linear solver: ldu (default), gmres-ldu, lu, gmres-lu, bicgstab-lu or gmres-ldlt");
+  app.add_flag_param("--twist-search,!--no-twist-search", o.twist_search,
+                     "Turn each target disk (one automatic matching point) by the rotation that "
+                     "least distorts the part's composite map");
+  app.add_param("--twist-max-angle", o.twist.max_angle,
+                "Largest target-disk rotation tried either way, degrees");
+  app.add_param("--twist-step", o.twist.step, "Coarse step of the rotation scan, degrees");
+  app.add_param("--twist-min-gain", o.twist.min_gain,
+                "Apply a rotation only if it lowers the composite distortion by this fraction");
+  app.add_param("--twist-energy-cap", o.twist.energy_cap,
+                "Per-triangle cap of the symmetric Dirichlet energy in the twist search (> 4)");
   app.add_param("--threads", o.threads, "Worker threads over the part sides");
 
   return app.run(argc, argv, [&] {
     if (o.stretch_iterations < 0) throw UsageError("--stretch-iterations must be >= 0");
     if (!(o.stretch_min_decrease >= 0)) throw UsageError("--stretch-min-decrease must be >= 0");
     if (o.threads < 1) throw UsageError("--threads must be >= 1");
+    if (!(o.twist.max_angle >= 0 && o.twist.max_angle <= 180))
+      throw UsageError("--twist-max-angle must be in [0, 180]");
+    if (!(o.twist.step > 0)) throw UsageError("--twist-step must be > 0");
+    if (!(o.twist.min_gain >= 0)) throw UsageError("--twist-min-gain must be >= 0");
+    if (!(o.twist.energy_cap > 4)) throw UsageError("--twist-energy-cap must be > 4");
     disk_solver_kind_from_string(o.solver);
     // The three reads are independent: on o.threads threads; the error of the first failing
     // one in this order is reported (as if run one after the other).

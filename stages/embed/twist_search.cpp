@@ -1,0 +1,152 @@
+#include "stages/embed/twist_search.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "common/errors.h"
+#include "common/locate_in_triangulation.h"
+
+namespace xparam {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double triangle_area(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  return 0.5 * (b - a).cross(c - a).norm();
+}
+
+// Symmetric Dirichlet energy of the affine map from triangle (a, b, c) scaled by `scale` to
+// (p, q, r), per unit area of the domain: tr(G) + tr(G^-1) with G = J^T J; 4 for an isometry.
+double symmetric_dirichlet(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                           const Eigen::Vector3d& c, const Eigen::Vector3d& p,
+                           const Eigen::Vector3d& q, const Eigen::Vector3d& r, double scale,
+                           double cap) {
+  // Domain triangle in its own 2D frame.
+  const Eigen::Vector3d e1 = (b - a) * scale, e2 = (c - a) * scale;
+  const double l1 = e1.norm();
+  if (!(l1 > 0)) return cap;
+  const Eigen::Vector3d x = e1 / l1;
+  const double u2 = e2.dot(x);
+  const double v2 = (e2 - u2 * x).norm();
+  if (!(v2 > 0)) return cap;
+  // Columns of J: image of the frame's unit vectors. D = [[l1, u2], [0, v2]].
+  const Eigen::Vector3d f1 = q - p, f2 = r - p;
+  const Eigen::Vector3d jx = f1 / l1;
+  const Eigen::Vector3d jy = (f2 - u2 * jx) / v2;
+  const double g11 = jx.squaredNorm(), g22 = jy.squaredNorm(), g12 = jx.dot(jy);
+  const double det = g11 * g22 - g12 * g12;
+  if (!(det > 1e-12)) return cap;
+  const double e = (g11 + g22) + (g11 + g22) / det;
+  return std::min(e, cap);
+}
+
+}  // namespace
+
+Eigen::MatrixXd rotate_uv(const Eigen::MatrixXd& uv, double angle) {
+  const double c = std::cos(angle), s = std::sin(angle);
+  Eigen::MatrixXd out(uv.rows(), 2);
+  for (Eigen::Index i = 0; i < uv.rows(); ++i) {
+    out(i, 0) = c * uv(i, 0) - s * uv(i, 1);
+    out(i, 1) = s * uv(i, 0) + c * uv(i, 1);
+  }
+  return out;
+}
+
+TwistSearchResult twist_search(const PartMesh& source, const Eigen::MatrixXd& source_uv,
+                               const PartMesh& target, const Eigen::MatrixXd& target_uv,
+                               const TwistSearchOptions& o) {
+  const std::string who = "twist_search";
+  if (source_uv.rows() != source.num_vertices() || source_uv.cols() != 2)
+    throw InvalidInputError(who, who + ": source uv must be #V by 2 of the source part");
+  if (target_uv.rows() != target.num_vertices() || target_uv.cols() != 2)
+    throw InvalidInputError(who, who + ": target uv must be #V by 2 of the target part");
+  if (!(o.max_angle >= 0 && o.max_angle <= 180) || !(o.step > 0) || !(o.min_gain >= 0) ||
+      !(o.energy_cap > 4))
+    throw InvalidInputError(who, who + ": invalid options");
+  TwistSearchResult res;
+  const int ns = source.num_real_vertices;
+  if (ns == 0 || source.num_real_faces == 0 || target.num_faces() == 0) return res;
+
+  // Scale so that the source part has the target part's area (real faces only).
+  double as = 0, at = 0;
+  for (int f = 0; f < source.num_real_faces; ++f)
+    as += triangle_area(source.mesh.V.row(source.mesh.F(f, 0)).transpose(),
+                        source.mesh.V.row(source.mesh.F(f, 1)).transpose(),
+                        source.mesh.V.row(source.mesh.F(f, 2)).transpose());
+  for (int f = 0; f < target.num_real_faces; ++f)
+    at += triangle_area(target.mesh.V.row(target.mesh.F(f, 0)).transpose(),
+                        target.mesh.V.row(target.mesh.F(f, 1)).transpose(),
+                        target.mesh.V.row(target.mesh.F(f, 2)).transpose());
+  if (!(as > 0) || !(at > 0)) return res;
+  const double scale = std::sqrt(at / as);
+
+  TriangleLocator locator(target_uv, target.mesh.F, /*convex=*/true);
+  std::vector<int> hint(static_cast<size_t>(ns), -1);
+  Eigen::MatrixXd image(ns, 3);
+  auto energy = [&](double angle) {
+    const double c = std::cos(-angle), s = std::sin(-angle);
+    for (int i = 0; i < ns; ++i) {
+      const Eigen::Vector2d p(c * source_uv(i, 0) - s * source_uv(i, 1),
+                              s * source_uv(i, 0) + c * source_uv(i, 1));
+      const PointLocation loc = locator.locate(p, hint[static_cast<size_t>(i)]);
+      hint[static_cast<size_t>(i)] = loc.face;
+      Eigen::Vector3d x = Eigen::Vector3d::Zero();
+      for (int k = 0; k < 3; ++k)
+        x += loc.bary[k] * target.mesh.V.row(target.mesh.F(loc.face, k)).transpose();
+      image.row(i) = x.transpose();
+    }
+    double sum = 0, wsum = 0;
+    for (int f = 0; f < source.num_real_faces; ++f) {
+      const int a = source.mesh.F(f, 0), b = source.mesh.F(f, 1), cc = source.mesh.F(f, 2);
+      if (a >= ns || b >= ns || cc >= ns) continue;
+      const Eigen::Vector3d pa = source.mesh.V.row(a).transpose(),
+                            pb = source.mesh.V.row(b).transpose(),
+                            pc = source.mesh.V.row(cc).transpose();
+      const double w = triangle_area(pa, pb, pc);
+      sum += w * symmetric_dirichlet(pa, pb, pc, image.row(a).transpose(), image.row(b).transpose(),
+                                     image.row(cc).transpose(), scale, o.energy_cap);
+      wsum += w;
+    }
+    ++res.evaluations;
+    return wsum > 0 ? sum / wsum : 0.0;
+  };
+
+  const double deg = kPi / 180;
+  res.energy_at_zero = energy(0);
+  double best = 0, best_e = res.energy_at_zero;
+  // Coarse scan outward from 0 (the walk hints follow the rotation), both ways.
+  for (int sign : {1, -1}) {
+    for (double a = o.step; a <= o.max_angle + 1e-9; a += o.step) {
+      const double e = energy(sign * a * deg);
+      if (e < best_e - 1e-12) {
+        best_e = e;
+        best = sign * a;
+      }
+    }
+    std::fill(hint.begin(), hint.end(), -1);
+    energy(0);  // reset the hints near the start for the other direction
+  }
+  // Refine around the coarse minimum.
+  const double fine = o.step / 4;
+  const double centre = best;
+  for (double d = -3 * fine; d <= 3 * fine + 1e-9; d += fine) {
+    const double a = centre + d;
+    if (d == 0 || std::abs(a) > o.max_angle + 1e-9) continue;
+    const double e = energy(a * deg);
+    if (e < best_e - 1e-12) {
+      best_e = e;
+      best = a;
+    }
+  }
+  res.best_angle = best * deg;
+  res.energy = best_e;
+  if (best != 0 && best_e < (1 - o.min_gain) * res.energy_at_zero) {
+    res.applied = true;
+    res.angle = best * deg;
+  }
+  return res;
+}
+
+}  // namespace xparam
