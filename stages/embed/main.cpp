@@ -44,6 +44,8 @@ int main(int argc, char** argv) {
   app.add_param("--twist-step", o.twist.step, "Coarse step of the rotation scan, degrees");
   app.add_param("--twist-min-gain", o.twist.min_gain,
                 "Apply a rotation only if it lowers the composite distortion by this fraction");
+  app.add_flag_param("--twist-interior-only,!--twist-allow-edge", o.twist.interior_only,
+                     "Apply a rotation only if the energy minimum lies inside the range");
   app.add_param("--twist-energy-cap", o.twist.energy_cap,
                 "Per-triangle cap of the symmetric Dirichlet energy in the twist search (> 4)");
   app.add_param("--threads", o.threads, "Worker threads over the part sides");

@@ -142,7 +142,8 @@ TwistSearchResult twist_search(const PartMesh& source, const Eigen::MatrixXd& so
   }
   res.best_angle = best * deg;
   res.energy = best_e;
-  if (best != 0 && best_e < (1 - o.min_gain) * res.energy_at_zero) {
+  const bool interior = !o.interior_only || std::abs(best) < o.max_angle - o.step / 2;
+  if (best != 0 && interior && best_e < (1 - o.min_gain) * res.energy_at_zero) {
     res.applied = true;
     res.angle = best * deg;
   }

@@ -22,11 +22,16 @@ struct TwistSearchOptions {
   /// A rotation is applied only if it lowers the distortion energy by at least this fraction
   /// (flat energy: a round limb, where the skeleton's reference is as good as any).
   double min_gain = 0.03;
+  /// Apply only a minimum strictly inside the range (more than step / 2 from +-max_angle): an
+  /// energy still falling at the range's end means the shapes differ too much for the energy to
+  /// point at the right rotation (CGAL cow->bull legs ran to the limit).
+  bool interior_only = true;
   /// Per-triangle cap of the symmetric Dirichlet energy (folded or collapsed images near the
   /// disk centre would otherwise decide alone).
   double energy_cap = 50;
 };
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(TwistSearchOptions, max_angle, step, min_gain, energy_cap)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(TwistSearchOptions, max_angle, step, min_gain, interior_only,
+                                   energy_cap)
 
 struct TwistSearchResult {
   double angle = 0;           ///< radians, counter-clockwise in the target disk; 0 if not applied
