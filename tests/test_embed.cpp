@@ -534,6 +534,19 @@ TEST(TwistSearch, LeavesAnAlignedOrRoundPartAlone) {
       << r.angle * 180 / M_PI << " degrees";
 }
 
+TEST(TwistSearch, AMinimumAtTheRangesEndIsNotApplied) {
+  // A 70-degree twist searched within +-45: the energy keeps falling to the limit.
+  const TwistPart p = twist_part(false);
+  const Eigen::MatrixXd target_uv = rotate_uv(p.uv, -70 * M_PI / 180);
+  const TwistSearchResult r = twist_search(p.pm, p.uv, p.pm, target_uv);
+  EXPECT_NEAR(r.best_angle * 180 / M_PI, 45.0, 1e-9) << "the minimiser should be the range's end";
+  EXPECT_FALSE(r.applied) << "a minimum at the range's end must not be applied";
+  TwistSearchOptions edge;
+  edge.interior_only = false;
+  EXPECT_TRUE(twist_search(p.pm, p.uv, p.pm, target_uv, edge).applied)
+      << "with interior_only off the end minimum must be applied";
+}
+
 TEST(TwistSearch, RefusesMismatchedInputs) {
   const TwistPart p = twist_part(false);
   EXPECT_THROW(twist_search(p.pm, p.uv.topRows(3), p.pm, p.uv), InvalidInputError)
