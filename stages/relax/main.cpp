@@ -39,8 +39,7 @@ int main(int argc, char** argv) {
   app.add_input("--target-mesh", target_path, "Target mesh");
   app.add_output("--out", out_path, "Part maps (relaxed.json, xparam.partmap/1)");
   app.add_param("--mapping-weight", o.mapping_weight, "w_m: weight of the mapping error (eq. 3.8)");
-  app.add_param("--stretch-weight", o.stretch_weight,
-                "w_s: weight of the stretch error (eq. 3.8), a little above w_m by default");
+  app.add_param("--stretch-weight", o.stretch_weight, "w_s: weight of the stretch error (eq. 3.8)");
   app.add_param("--step", o.step,
                 "Exponent of the reweighting factor (1: eq. 3.8 as printed, which oscillates)");
   app.add_flag_param("--relax-target,!--no-relax-target", o.relax_target,

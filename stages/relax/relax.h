@@ -67,10 +67,17 @@
 namespace xparam {
 
 struct RelaxOptions {
-  /// w_m of eq. 3.8: weight of the mapping error.
-  double mapping_weight = 1.0;
-  /// w_s of eq. 3.8: weight of the stretch error; the thesis sets it a little above w_m
-  /// (the mapping error has no orientation information).
+  /// w_m of eq. 3.8: weight of the mapping error. Since embed turns the target disks to the
+  /// least-distorted twist (so the stretch term no longer has a twist to undo), a mapping error
+  /// weighted above the stretch is better. Development pairs (wolf, horse, cat5k, cat<->lion),
+  /// seeds 1/2/3/7 and unshuffled, mean error at w_m = 1 / 2 / 2.5 / 3 / 4: cat5k 0.0387 /
+  /// 0.0342 / 0.0332 / 0.0328 / 0.0344, horse 0.0154 / 0.0141 / 0.0138 / 0.0138 / 0.0140; flips
+  /// summed over those 23 runs 14 / 8 / 7 / 19 / 19; CGAL example pairs' flips 145 / 103 / 78 /
+  /// 95 / -.
+  double mapping_weight = 2.5;
+  /// w_s of eq. 3.8: weight of the stretch error. The thesis sets it a little above w_m
+  /// (the mapping error has no orientation information); that was this default before the
+  /// twist search (w_m = 1).
   double stretch_weight = 1.2;
   /// Exponent of the reweighting factor (1: eq. 3.8 as printed, which oscillates; see above).
   double step = 0.5;
