@@ -457,25 +457,28 @@ DiskFigure disk_figure(const EmbeddedPart& ep, const PartMap& pm, const ReportOp
   r.margin = 0.02;
   const View front = named_view("front");
   const int s = o.disk_panel;
-  auto panel = [&](RenderScene scene, const std::string& title) {
-    scene.points.push_back(circle_points(ep.matching_angles));
+  // The target's matching points sit at their angles plus embed's twist (the turned disk).
+  std::vector<double> target_angles = ep.matching_angles;
+  for (double& a : target_angles) a += ep.twist;
+  auto panel = [&](RenderScene scene, const std::string& title, const std::vector<double>& angles) {
+    scene.points.push_back(circle_points(angles));
     return titled(render_view(scene, front, s, s, r), title);
   };
   std::vector<Image> panels;
   {
     RenderScene sc;
     sc.meshes.push_back(disk_mesh(pm.target_uv, pm.target_faces, tcol));
-    panels.push_back(panel(sc, "TARGET DISK"));
+    panels.push_back(panel(sc, "TARGET DISK", target_angles));
   }
   {
     RenderScene sc;
     sc.meshes.push_back(disk_mesh(ep.source.uv, ep.source.faces, scol0));
-    panels.push_back(panel(sc, "SOURCE INITIAL"));
+    panels.push_back(panel(sc, "SOURCE INITIAL", ep.matching_angles));
   }
   if (relaxed_ok) {
     RenderScene sc;
     sc.meshes.push_back(disk_mesh(pm.uv, ep.source.faces, scol1));
-    panels.push_back(panel(sc, "SOURCE RELAXED"));
+    panels.push_back(panel(sc, "SOURCE RELAXED", ep.matching_angles));
     // Source triangles (relaxed) drawn over the target disk.
     RenderScene ov;
     RenderMesh t =
@@ -502,7 +505,7 @@ DiskFigure disk_figure(const EmbeddedPart& ep, const PartMap& pm, const ReportOp
     L.width = 0.7;
     L.on_top = true;
     ov.lines.push_back(std::move(L));
-    panels.push_back(panel(ov, "SOURCE OVER TARGET"));
+    panels.push_back(panel(ov, "SOURCE OVER TARGET", ep.matching_angles));
   }
   out.image = compose_grid(panels, 0, 6);
   return out;
