@@ -347,6 +347,8 @@ TEST(Embed, CapsuleHalvesMatchingPointsAndRoundTrip) {
     // A similarity transform does not change the mean-value embedding.
     EXPECT_LT((p.source.uv - p.target.uv).cwiseAbs().maxCoeff(), 1e-8)
         << "part " << p.id << ": a rotated, scaled copy must embed identically";
+    EXPECT_TRUE(p.twist_energy.empty() && p.twist == 0)
+        << "part " << p.id << ": two matching points must not be turned by the twist search";
   }
   json doc = embedding_to_json(emb);
   Embedding back = embedding_from_json(
@@ -365,6 +367,42 @@ TEST(Embed, CapsuleHalvesMatchingPointsAndRoundTrip) {
   Embedding one = run_embed(o, seg, m, moved.mesh, "parts.json");
   EXPECT_EQ(format_json(embedding_to_json(one)), format_json(doc))
       << "thread count changed the output";
+}
+
+TEST(Embed, TwistSearchRunsPerPartAndKeepsAnExactCopy) {
+  // One automatic matching point per part on a rotated, scaled copy: the twist search runs on
+  // every part, finds the copy's own rotation (no turn, composite energy 4 = an isometry up to
+  // the area scale), and its record survives the JSON round trip.
+  const Mesh& m = capsule().mesh;
+  ShapeTransform tr;
+  tr.rotation = random_rotation(3);
+  tr.scale = 0.6;
+  const SyntheticShape moved = transform_shape(capsule(), tr).shape;
+  Segmentation seg = capsule_halves(m, m);
+  for (auto& p : seg.parts) {
+    p.target = p.source;
+    ASSERT_EQ(p.matching_points.size(), 1u) << "capsule halves have one matching point";
+    p.matching_points[0].target_vertex = p.matching_points[0].source_vertex;
+  }
+  const Embedding emb = run_embed(EmbedOptions(), seg, m, moved.mesh, "parts.json");
+  for (const auto& p : emb.parts) {
+    ASSERT_EQ(p.twist_energy.size(), 2u) << "part " << p.id << ": twist search did not run";
+    EXPECT_EQ(p.twist, 0.0) << "part " << p.id << ": an exact copy must not be turned";
+    EXPECT_NEAR(p.twist_energy[0], 4.0, 1e-3) << "part " << p.id << ": copy energy";
+    EXPECT_LT((p.source.uv - p.target.uv).cwiseAbs().maxCoeff(), 1e-8)
+        << "part " << p.id << ": the copy's disks must stay identical";
+  }
+  const Embedding back = embedding_from_json(
+      parse_json_document(format_json(embedding_to_json(emb)), "e.json", "embedding", 1), "e.json");
+  for (size_t k = 0; k < emb.parts.size(); ++k) {
+    EXPECT_EQ(back.parts[k].twist, emb.parts[k].twist) << "round trip twist";
+    EXPECT_EQ(back.parts[k].twist_energy, emb.parts[k].twist_energy) << "round trip twist energy";
+  }
+  // With the search off there is no record.
+  EmbedOptions off;
+  off.twist_search = false;
+  for (const auto& p : run_embed(off, seg, m, moved.mesh, "parts.json").parts)
+    EXPECT_TRUE(p.twist_energy.empty()) << "part " << p.id << ": search off but recorded";
 }
 
 TEST(Embed, RejectsPartsThatDoNotFit) {
