@@ -11,6 +11,7 @@
 #include "common/locate_in_triangulation.h"
 #include "common/map_orientation.h"
 #include "common/mean_value_weights.h"
+#include "common/triangle_frame.h"
 #include "common/untangle_planar.h"
 #include "common/vertex_faces.h"
 
@@ -749,8 +750,8 @@ class ChartUntangler {
       for (int k = 0; k < 3; ++k)
         tris[i][static_cast<size_t>(k)] = slot_[static_cast<size_t>(S_.F(f, k))];
       const Eigen::Matrix2d src =
-          reference_shape(S_.V.row(S_.F(f, 0)).transpose(), S_.V.row(S_.F(f, 1)).transpose(),
-                          S_.V.row(S_.F(f, 2)).transpose());
+          triangle_frame(S_.V.row(S_.F(f, 0)).transpose(), S_.V.row(S_.F(f, 1)).transpose(),
+                         S_.V.row(S_.F(f, 2)).transpose());
       if (!(src.determinant() > 0)) return false;  // a degenerate source triangle
       inv[i] = inverted(f);
       Eigen::Matrix2d cur;

@@ -251,19 +251,6 @@ bool boundary_admits_fold_free(const std::vector<std::array<int, 3>>& tris,
 
 }  // namespace
 
-Eigen::Matrix2d reference_shape(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                const Eigen::Vector3d& c) {
-  const Eigen::Vector3d u = b - a, v = c - a;
-  const double lu = u.norm();
-  const Eigen::Vector3d n = u.cross(v);
-  Eigen::Matrix2d R = Eigen::Matrix2d::Zero();
-  if (!(lu > 0) || !(n.norm() > 0)) return R;
-  const Eigen::Vector3d e1 = u / lu;
-  const Eigen::Vector3d e2 = n.normalized().cross(e1);
-  R << lu, v.dot(e1), 0.0, v.dot(e2);
-  return R;
-}
-
 PlanarUntangleResult untangle_planar(const PlanarUntangleOptions& options,
                                      const std::vector<std::array<int, 3>>& tris,
                                      const std::vector<Eigen::Matrix2d>& reference, int num_free,

@@ -55,15 +55,9 @@ struct PlanarUntangleResult {
   double min_det_after = 0.0;  ///< smallest det J at the end
 };
 
-/// Reference shape of the 3D triangle (a, b, c), laid out isometrically in the plane: the
-/// 2 by 2 matrix whose columns are b - a and c - a in an orthonormal frame of its plane.
-/// Degenerate triangles give a zero matrix (the caller must not use them).
-Eigen::Matrix2d reference_shape(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                const Eigen::Vector3d& c);
-
 /// Moves the free positions P[0, num_free) so that no triangle is inverted (counter-clockwise
 /// positive). tris: corner indices into P (positions at or after num_free are fixed);
-/// reference: one nondegenerate reference shape per triangle (see reference_shape), same
+/// reference: one nondegenerate reference shape per triangle (see triangle_frame), same
 /// orientation convention. P is modified in place; it holds the last iterate also when the
 /// result says untangled = false. Throws AlgorithmError on invalid arguments.
 PlanarUntangleResult untangle_planar(const PlanarUntangleOptions& options,

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "common/errors.h"
+#include "common/triangle_frame.h"
 #include "common/untangle_planar.h"
 
 using namespace xparam;
@@ -46,9 +47,9 @@ Grid make_grid(int n, Warp warp) {
       g.tris.push_back({a, c, d});
     }
   for (const auto& t : g.tris)
-    g.ref.push_back(reference_shape(Eigen::Vector3d(rest[t[0]].x(), rest[t[0]].y(), 0),
-                                    Eigen::Vector3d(rest[t[1]].x(), rest[t[1]].y(), 0),
-                                    Eigen::Vector3d(rest[t[2]].x(), rest[t[2]].y(), 0)));
+    g.ref.push_back(triangle_frame(Eigen::Vector3d(rest[t[0]].x(), rest[t[0]].y(), 0),
+                                   Eigen::Vector3d(rest[t[1]].x(), rest[t[1]].y(), 0),
+                                   Eigen::Vector3d(rest[t[2]].x(), rest[t[2]].y(), 0)));
   return g;
 }
 
@@ -62,18 +63,6 @@ int inverted(const Grid& g) {
 }
 
 }  // namespace
-
-TEST(UntanglePlanar, ReferenceShapeIsAnIsometricLayout) {
-  const Eigen::Matrix2d R =
-      reference_shape(Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, 4, 1), Eigen::Vector3d(1, 1, 5));
-  EXPECT_NEAR(R.col(0).norm(), 3.0, 1e-12) << "first edge length";
-  EXPECT_NEAR(R.col(1).norm(), 4.0, 1e-12) << "second edge length";
-  EXPECT_NEAR(R.determinant(), 12.0, 1e-12) << "doubled area, counter-clockwise";
-  EXPECT_EQ(
-      reference_shape(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(2, 2, 2)),
-      Eigen::Matrix2d::Zero())
-      << "a degenerate triangle has no reference";
-}
 
 TEST(UntanglePlanar, ScrambledInteriorOfASquareComesOutFoldFree) {
   Grid g = make_grid(12, [](const Eigen::Vector2d& p) { return p; });
@@ -120,8 +109,8 @@ TEST(UntanglePlanar, ImpossibleConfigurationIsReported) {
   g.num_free = 1;
   for (int k = 1; k <= 8; ++k) g.tris.push_back({0, k, k % 8 + 1});
   for (size_t t = 0; t < g.tris.size(); ++t)
-    g.ref.push_back(reference_shape(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
-                                    Eigen::Vector3d(0.5, 0.8, 0)));
+    g.ref.push_back(triangle_frame(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
+                                   Eigen::Vector3d(0.5, 0.8, 0)));
   const PlanarUntangleResult r = untangle_planar(PlanarUntangleOptions(), g.tris, g.ref, 1, g.P);
   EXPECT_FALSE(r.untangled) << "no fold-free placement exists";
   EXPECT_FALSE(r.boundary_tangled) << "the U ring is simple: the minimisation itself must fail";
@@ -138,8 +127,8 @@ TEST(UntanglePlanar, CrossingFixedRingIsDetectedWithoutIterating) {
   g.num_free = 1;
   for (int k = 1; k <= 4; ++k) g.tris.push_back({0, k, k % 4 + 1});
   for (size_t t = 0; t < g.tris.size(); ++t)
-    g.ref.push_back(reference_shape(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
-                                    Eigen::Vector3d(0.5, 0.8, 0)));
+    g.ref.push_back(triangle_frame(Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(1, 0, 0),
+                                   Eigen::Vector3d(0.5, 0.8, 0)));
   const std::vector<Eigen::Vector2d> before = g.P;
   const PlanarUntangleResult r = untangle_planar(PlanarUntangleOptions(), g.tris, g.ref, 1, g.P);
   EXPECT_TRUE(r.boundary_tangled) << "the ring (0,0) (1,0) (0,1) (1,1) crosses itself";

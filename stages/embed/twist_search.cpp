@@ -7,6 +7,7 @@
 
 #include "common/errors.h"
 #include "common/locate_in_triangulation.h"
+#include "common/triangle_frame.h"
 
 namespace xparam {
 namespace {
@@ -18,28 +19,18 @@ double triangle_area(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const E
 }
 
 // Symmetric Dirichlet energy of the affine map from triangle (a, b, c) scaled by `scale` to
-// (p, q, r), per unit area of the domain: tr(G) + tr(G^-1) with G = J^T J; 4 for an isometry.
+// (p, q, r): sigma1^2 + sigma2^2 + 1/sigma1^2 + 1/sigma2^2 over the singular values of the map
+// (evaluate's definition); 4 for an isometry, `cap` at most (also for degenerate triangles).
 double symmetric_dirichlet(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                            const Eigen::Vector3d& c, const Eigen::Vector3d& p,
                            const Eigen::Vector3d& q, const Eigen::Vector3d& r, double scale,
                            double cap) {
-  // Domain triangle in its own 2D frame.
-  const Eigen::Vector3d e1 = (b - a) * scale, e2 = (c - a) * scale;
-  const double l1 = e1.norm();
-  if (!(l1 > 0)) return cap;
-  const Eigen::Vector3d x = e1 / l1;
-  const double u2 = e2.dot(x);
-  const double v2 = (e2 - u2 * x).norm();
-  if (!(v2 > 0)) return cap;
-  // Columns of J: image of the frame's unit vectors. D = [[l1, u2], [0, v2]].
-  const Eigen::Vector3d f1 = q - p, f2 = r - p;
-  const Eigen::Vector3d jx = f1 / l1;
-  const Eigen::Vector3d jy = (f2 - u2 * jx) / v2;
-  const double g11 = jx.squaredNorm(), g22 = jy.squaredNorm(), g12 = jx.dot(jy);
-  const double det = g11 * g22 - g12 * g12;
-  if (!(det > 1e-12)) return cap;
-  const double e = (g11 + g22) + (g11 + g22) / det;
-  return std::min(e, cap);
+  const Eigen::Matrix2d Q = scale * triangle_frame(a, b, c), P = triangle_frame(p, q, r);
+  if (!(Q.determinant() > 0) || !(P.determinant() > 0)) return cap;
+  double s1 = 0, s2 = 0;
+  singular_values_2x2(P * Q.inverse(), &s1, &s2);
+  if (!(s1 * s2 > 1e-6)) return cap;
+  return std::min(s1 * s1 + s2 * s2 + 1 / (s1 * s1) + 1 / (s2 * s2), cap);
 }
 
 }  // namespace

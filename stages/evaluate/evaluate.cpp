@@ -12,6 +12,7 @@
 #include "common/errors.h"
 #include "common/log.h"
 #include "common/map_orientation.h"
+#include "common/triangle_frame.h"
 
 namespace xparam {
 namespace {
@@ -32,26 +33,6 @@ double percentile_sorted(const std::vector<double>& s, double q) {
 }
 
 json number_or_null(double x) { return std::isfinite(x) ? json(x) : json(nullptr); }
-
-// Singular values (sigma1 >= sigma2 >= 0) of a 2x2 matrix [[a, b], [c, d]].
-void singular_values_2x2(double a, double b, double c, double d, double& s1, double& s2) {
-  const double e = 0.5 * (a + d), f = 0.5 * (a - d), g = 0.5 * (c + b), h = 0.5 * (c - b);
-  const double q = std::hypot(e, h), r = std::hypot(f, g);
-  s1 = q + r;
-  s2 = std::abs(q - r);
-}
-
-// Triangle (x0, x1, x2) in its own 2D frame: columns (x1 - x0, x2 - x0) as a 2x2 matrix.
-Eigen::Matrix2d frame_2d(const Eigen::Vector3d& x0, const Eigen::Vector3d& x1,
-                         const Eigen::Vector3d& x2) {
-  const Eigen::Vector3d e1 = x1 - x0, e2 = x2 - x0;
-  const double l1 = e1.norm();
-  const Eigen::Vector3d u = e1 / l1;
-  const Eigen::Vector3d w = (e2 - e2.dot(u) * u);
-  Eigen::Matrix2d m;
-  m << l1, e2.dot(u), 0.0, w.norm();
-  return m;
-}
 
 // Seeded subset of k indices of [0, n), ascending (partial Fisher-Yates on mt19937_64, whose
 // output sequence is fixed by the C++ standard).
@@ -200,10 +181,10 @@ EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, cons
       res.flipped[fs] = 1;
       ++flipped;
     }
-    const Eigen::Matrix2d Q = frame_2d(x0, x1, x2), P = frame_2d(p0, p1, p2);
+    const Eigen::Matrix2d Q = triangle_frame(x0, x1, x2), P = triangle_frame(p0, p1, p2);
     const Eigen::Matrix2d J = P * Q.inverse();
     double s1, s2;
-    singular_values_2x2(J(0, 0), J(0, 1), J(1, 0), J(1, 1), s1, s2);
+    singular_values_2x2(J, &s1, &s2);
     if (!(s2 > 0.0) || !std::isfinite(s1)) {
       ++degenerate;
       res.degenerate[fs] = 1;
