@@ -106,9 +106,12 @@ TwistSearchResult twist_search(const PartMesh& source, const Eigen::MatrixXd& so
 
   const double deg = kPi / 180;
   res.energy_at_zero = energy(0);
+  // Each scan walks from the triangles found at angle 0 (the walk hints follow the rotation).
+  const std::vector<int> hint_at_zero = hint;
   double best = 0, best_e = res.energy_at_zero;
-  // Coarse scan outward from 0 (the walk hints follow the rotation), both ways.
+  // Coarse scan outward from 0, both ways.
   for (int sign : {1, -1}) {
+    hint = hint_at_zero;
     for (double a = o.step; a <= o.max_angle + 1e-9; a += o.step) {
       const double e = energy(sign * a * deg);
       if (e < best_e - 1e-12) {
@@ -116,10 +119,9 @@ TwistSearchResult twist_search(const PartMesh& source, const Eigen::MatrixXd& so
         best = sign * a;
       }
     }
-    std::fill(hint.begin(), hint.end(), -1);
-    energy(0);  // reset the hints near the start for the other direction
   }
   // Refine around the coarse minimum.
+  hint = hint_at_zero;
   const double fine = o.step / 4;
   const double centre = best;
   for (double d = -3 * fine; d <= 3 * fine + 1e-9; d += fine) {
