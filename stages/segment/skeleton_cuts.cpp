@@ -287,18 +287,20 @@ double move_cut_off_hubs(const Skeleton& s, const SkeletonPath& p, const std::ve
                              clearance * s.nodes[static_cast<size_t>(p.start)].radius),
                hi = std::min(0.9 * p.length,
                              p.length - clearance * s.nodes[static_cast<size_t>(p.end)].radius);
-  auto inside = [&](double a) {
-    for (const auto& w : windows)
-      if (a > w.first && a < w.second) return true;
-    return false;
-  };
-  if (!inside(arc)) return arc;
-  for (int dir : {inner_at_start ? -1 : 1, inner_at_start ? 1 : -1}) {
-    double a = arc;
-    for (size_t guard = 0; guard <= windows.size() && inside(a); ++guard)
-      for (const auto& w : windows)
-        if (a > w.first && a < w.second) a = dir < 0 ? w.first : w.second;
-    if (!inside(a) && a >= lo && a <= hi) return a;
+  // Overlapping windows act as one; the cut leaves the one it lies in by its inner edge, else
+  // by its outer edge.
+  std::sort(windows.begin(), windows.end());
+  std::vector<std::pair<double, double>> merged;
+  for (const auto& w : windows)
+    if (!merged.empty() && w.first < merged.back().second)
+      merged.back().second = std::max(merged.back().second, w.second);
+    else
+      merged.push_back(w);
+  for (const auto& w : merged) {
+    if (!(arc > w.first && arc < w.second)) continue;
+    for (double a : {inner_at_start ? w.first : w.second, inner_at_start ? w.second : w.first})
+      if (a >= lo && a <= hi) return a;
+    return arc;
   }
   return arc;
 }
