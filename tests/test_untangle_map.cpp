@@ -34,6 +34,15 @@ int flips_of(const Mesh& m, const std::vector<ClosestPoint>& img, const AabbTree
   return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
 }
 
+// The identity map of the test capsule onto itself, with the tree and face normals the
+// untangling needs (m, tree, n, img: bind them with a structured binding).
+struct CapsuleIdentity {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree{m};
+  Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = identity_images(m, tree);
+};
+
 // Mirrors the images of the vertices within 3 mean edges of the capsule's middle across the
 // plane through that point normal to a tangent direction: the patch's triangles all invert and
 // its rim tears. Returns the patch's vertex count; *pc, *edge, *r: its centre, the mean edge and
@@ -89,20 +98,16 @@ TEST(MapOrientation, TriangleOrientationAgainstAPlane) {
 }
 
 TEST(UntangleMap, IdentityHasNoFlipsAndIsLeftAlone) {
-  Mesh m = make_capsule().mesh;
-  AabbTree tree(m);
-  Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = identity_images(m, tree);
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
   UntangleStats st = untangle_map(UntangleOptions(), m, m, tree, n, img);
   EXPECT_EQ(st.flipped_before, 0) << "the identity map has no flipped triangles";
   EXPECT_EQ(st.moved_vertices, 0) << "untangling must not touch a fold-free map";
 }
 
 TEST(UntangleMap, RemovesPlantedFolds) {
-  Mesh m = make_capsule().mesh;
-  AabbTree tree(m);
-  Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = identity_images(m, tree);
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
   // Fold the map: send a handful of well-separated vertices to the image of a neighbour's
   // neighbour (past their ring), which flips their incident triangles.
   std::vector<int> planted;
@@ -132,10 +137,8 @@ TEST(UntangleMap, RepeatedPassesNeverAddFlips) {
   // A mirrored patch, untangled by a single smoothing/relocation round so that the first pass
   // leaves flips: further passes (from its result) may only lower the count, and are skipped when
   // more than repeat_max_fraction of the triangles are left flipped.
-  Mesh m = make_capsule().mesh;
-  AabbTree tree(m);
-  Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = identity_images(m, tree);
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
   double edge = 0, r = 0;
   Eigen::Vector3d pc;
   ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
@@ -163,10 +166,8 @@ TEST(UntangleMap, RepeatedPassesNeverAddFlips) {
 }
 
 TEST(UntangleMap, DisabledAndBadOptions) {
-  Mesh m = make_capsule().mesh;
-  AabbTree tree(m);
-  Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = identity_images(m, tree);
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
   std::swap(img[0], img[1]);
   UntangleOptions off;
   off.max_rounds = 0;
@@ -190,10 +191,8 @@ TEST(UntangleMap, DisabledAndBadOptions) {
 // A patch of the map mirrored within itself: its triangles are all inverted and its rim is torn.
 // The chart step alone (no smoothing/relocation rounds) must untangle it, locally.
 TEST(ChartUntangle, UnfoldsAMirroredPatchInAChart) {
-  Mesh m = make_capsule().mesh;
-  AabbTree tree(m);
-  Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = identity_images(m, tree);
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
   double edge = 0, r = 0;
   Eigen::Vector3d pc;
   const int patch = mirror_patch(m, tree, n, img, &pc, &edge, &r);
@@ -227,10 +226,8 @@ TEST(ChartUntangle, UnfoldsAMirroredPatchInAChart) {
 }
 
 TEST(ChartUntangle, BadOptionsAndCountsAreRefused) {
-  Mesh m = make_capsule().mesh;
-  AabbTree tree(m);
-  Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = identity_images(m, tree);
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
   ChartUntangleOptions bad;
   bad.kernel_passes = 0;
   EXPECT_THROW(untangle_in_charts(bad, m, m, tree, n, img), UsageError)
