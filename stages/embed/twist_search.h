@@ -1,7 +1,8 @@
 // Twist of a part pair's disks: the rotation of the target disk that makes the composite map
 // source part -> disk -> target part least distorted. The matching point that fixes the disks'
-// relative rotation comes from the skeletons (segment) and is often 10-30 degrees off where the
-// reference feature lies far along a bending chain; a twisted boundary shears the whole part map.
+// relative rotation comes from the skeletons (segment); against the identity ground truth of
+// tosca wolf and horse it was 7-30 degrees off on terminal parts (46 on a horse ear) where the
+// reference feature lies far along a bending chain, and a twisted boundary shears the part map.
 // With one matching point the target disk's circle is placed by arc length from it, and the
 // embedding (linear in the circle for fixed weights; YBS weights depend on the rotation-invariant
 // stretch only) turns rigidly with it, so trying a rotation is rotating the target uv.
