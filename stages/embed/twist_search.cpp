@@ -53,9 +53,11 @@ TwistSearchResult twist_search(const PartMesh& source, const Eigen::MatrixXd& so
     throw InvalidInputError(who, who + ": source uv must be #V by 2 of the source part");
   if (target_uv.rows() != target.num_vertices() || target_uv.cols() != 2)
     throw InvalidInputError(who, who + ": target uv must be #V by 2 of the target part");
-  if (!(o.max_angle >= 0 && o.max_angle <= 180) || !(o.step > 0) || !(o.min_gain >= 0) ||
-      !(o.energy_cap > 4))
-    throw InvalidInputError(who, who + ": invalid options");
+  if (!(o.max_angle >= 0 && o.max_angle <= 180))
+    throw InvalidInputError(who, who + ": max_angle must be in [0, 180]");
+  if (!(o.step > 0)) throw InvalidInputError(who, who + ": step must be > 0");
+  if (!(o.min_gain >= 0)) throw InvalidInputError(who, who + ": min_gain must be >= 0");
+  if (!(o.energy_cap > 4)) throw InvalidInputError(who, who + ": energy_cap must be > 4");
   TwistSearchResult res;
   const int ns = source.num_real_vertices;
   if (ns == 0 || source.num_real_faces == 0 || target.num_faces() == 0) return res;
