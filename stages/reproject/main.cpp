@@ -72,6 +72,12 @@ int main(int argc, char** argv) {
                   "... at most this many triangle evaluations per vertex in total");
   stage.add_param("--chart-max-cluster", opt.untangle.chart.max_cluster_vertices,
                   "clusters with more free vertices are left to the rounds");
+  stage.add_param("--refine-iterations", opt.refine.iterations,
+                  "as-rigid-as-possible relaxation on the target: iterations (0: off)");
+  stage.add_param("--refine-surface-weight", opt.refine.surface_weight,
+                  "... weight of the pull toward the surface");
+  stage.add_param("--refine-max-step", opt.refine.max_step,
+                  "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
     LoadedMesh T = load_mesh(tgt_path);
     json sdoc = read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
@@ -89,6 +95,16 @@ int main(int argc, char** argv) {
     ReprojectResult r = run_reproject(opt, S.mesh, T.mesh, sm.position);
     log_info("reproject: " + std::to_string(r.map.size()) + " vertices, mean distance moved " +
              std::to_string(r.mean_distance) + ", max " + std::to_string(r.max_distance));
+    if (r.refine.iterations > 0)
+      log_info("reproject: refinement: " + std::to_string(r.refine.iterations) +
+               " iterations, ARAP energy " + std::to_string(r.refine.energy_before) + " -> " +
+               std::to_string(r.refine.energy_after) + ", images moved " +
+               std::to_string(r.refine.mean_move) + " mean / " + std::to_string(r.refine.max_move) +
+               " max target edges, " + std::to_string(r.refine.rejected_jumps) +
+               " jumps not taken, " + std::to_string(r.refine.reverted) +
+               " moves undone; flipped " + std::to_string(r.refine.bad_before) + " -> " +
+               std::to_string(r.refine.bad_after) + " (" +
+               std::to_string(r.refine_flipped_exact) + " by the evaluation's test)");
     const ChartUntangleStats& ch = r.untangle.chart;
     log_info("reproject: chart untangling: " + std::to_string(ch.flipped_before) + " -> " +
              std::to_string(ch.flipped_after) + " flipped or zero-area image triangles, " +
@@ -127,6 +143,14 @@ int main(int argc, char** argv) {
                                     {"optimised", ch.optimised},
                                     {"optimised_untangled", ch.optimised_untangled},
                                     {"moved_vertices", ch.moved_vertices}}},
+                                  {"refinement",
+                                   {{"iterations", r.refine.iterations},
+                                    {"arap_energy_before", r.refine.energy_before},
+                                    {"arap_energy_after", r.refine.energy_after},
+                                    {"mean_move_edges", r.refine.mean_move},
+                                    {"max_move_edges", r.refine.max_move},
+                                    {"jumps_not_taken", r.refine.rejected_jumps},
+                                    {"moves_undone", r.refine.reverted}}},
                                   {"untangle_rounds", r.untangle.rounds},
                                   {"untangle_passes", r.untangle.passes},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},

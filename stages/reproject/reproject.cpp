@@ -27,7 +27,35 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   for (const ClosestPoint& c : cps) sum += std::sqrt(c.sq_distance);
   r.mean_distance = cps.empty() ? 0.0 : sum / static_cast<double>(cps.size());
   const Eigen::MatrixXd normals = face_unit_normals(target);
+  RefineOptions refine = options.refine;
+  refine.threads = options.threads;
+  // Untangle, then refine (which adds no flipped triangle by the evaluation's test); untangle
+  // again only if the refined map has more flipped triangles than the untangled one (a guard:
+  // measured never so far).
   r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps);
+  r.refine = refine_map(refine, source, target, tree, normals, cps);
+  if (r.refine.iterations > 0 && options.untangle.max_rounds > 0) {
+    std::vector<Eigen::Vector3d> p(cps.size());
+    std::vector<int> f(cps.size());
+    for (size_t i = 0; i < cps.size(); ++i) {
+      p[i] = cps[i].point;
+      f[i] = cps[i].face;
+    }
+    const std::vector<char> flipped = flipped_image_faces(source.F, p, f, tree, normals);
+    const int now = static_cast<int>(std::count(flipped.begin(), flipped.end(), 1));
+    r.refine_flipped_exact = now;
+    if (now > r.untangle.flipped_after) {
+      const UntangleStats again =
+          untangle_map(options.untangle, source, target, tree, normals, cps);
+      r.untangle.flipped_after = again.flipped_after;
+      r.untangle.moved_vertices += again.moved_vertices;
+      r.untangle.relocated += again.relocated;
+      r.untangle.rounds += again.rounds;
+      r.untangle.budget_exhausted = r.untangle.budget_exhausted || again.budget_exhausted;
+    } else {
+      r.untangle.flipped_after = now;
+    }
+  }
   const int n = static_cast<int>(positions.rows());
   r.map.target_face.resize(static_cast<size_t>(n));
   r.map.bary.resize(static_cast<size_t>(n));

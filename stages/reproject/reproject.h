@@ -8,6 +8,7 @@
 #include "common/map_io.h"
 #include "common/mesh.h"
 #include "common/untangle_map.h"
+#include "refine_map.h"
 
 namespace xparam {
 
@@ -16,12 +17,17 @@ struct ReprojectOptions {
   /// After the projection, flipped image triangles are removed by local smoothing on the
   /// target (common/untangle_map.h); max_rounds = 0 disables it.
   UntangleOptions untangle;
+  /// Before the untangling, the projected map is relaxed toward a locally rigid one on the
+  /// target (refine_map.h).
+  RefineOptions refine;
 };
 
 struct ReprojectResult {
   SurfaceMap map;
   double max_distance = 0;  ///< largest distance moved onto the surface
   double mean_distance = 0;
+  RefineStats refine;
+  int refine_flipped_exact = -1;  ///< flipped image triangles after the refinement (-1: not run)
   UntangleStats untangle;
 };
 
@@ -40,6 +46,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, gr
                                    passes, search_rings, max_search_rings, fine_candidates,
                                    max_candidates, query_budget, min_query_budget, patience,
                                    repeats, repeat_max_fraction)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RefineOptions, iterations, surface_weight, max_step, threads)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, refine)
 
 }  // namespace xparam

@@ -1,0 +1,315 @@
+#include "refine_map.h"
+
+#include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <thread>
+
+#include "common/cotangent_laplacian.h"
+#include "common/errors.h"
+#include "common/parallel_for.h"
+#include "common/vertex_faces.h"
+
+namespace xparam {
+
+namespace {
+
+/// Chunks of [0, n) for parallel_for: fixed boundaries, so the result does not depend on the
+/// thread count.
+void for_chunks(int n, int threads, const std::function<void(int, int)>& work) {
+  if (threads <= 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int chunk = 2048;
+  const int chunks = (n + chunk - 1) / chunk;
+  parallel_for(chunks, threads, [&](int c) { work(c * chunk, std::min(n, (c + 1) * chunk)); });
+}
+
+double mean_edge_length(const Mesh& m) {
+  double sum = 0;
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) sum += (m.V.row(m.F(f, k)) - m.V.row(m.F(f, (k + 1) % 3))).norm();
+  return m.num_faces() > 0 ? sum / (3.0 * m.num_faces()) : 0.0;
+}
+
+/// An orthonormal frame of the plane of (p0, p1, p2): columns e1 (along p1 - p0), e2, normal.
+/// False for a degenerate triangle.
+bool plane_frame(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
+                 Eigen::Matrix3d& frame) {
+  const Eigen::Vector3d u = p1 - p0, n = u.cross(p2 - p0);
+  const double lu = u.norm(), ln = n.norm();
+  if (!(lu > 0) || !(ln > 0)) return false;
+  frame.col(0) = u / lu;
+  frame.col(2) = n / ln;
+  frame.col(1) = frame.col(2).cross(frame.col(0));
+  return true;
+}
+
+/// The target faces around every face (sharing a vertex with it), with a bounding sphere per
+/// face, for closest_point_near.
+struct TargetNeighbourhood {
+  std::vector<int> offset, face;
+  std::vector<Eigen::Vector3d> center;
+  std::vector<double> radius;
+  explicit TargetNeighbourhood(const Mesh& t) : offset(static_cast<size_t>(t.num_faces()) + 1, 0) {
+    const VertexFaces vf(t.F, t.num_vertices());
+    std::vector<int> around;
+    for (int f = 0; f < t.num_faces(); ++f) {
+      around.clear();
+      for (int k = 0; k < 3; ++k)
+        vf.each(t.F(f, k), [&](int g) {
+          if (g != f) around.push_back(g);
+        });
+      std::sort(around.begin(), around.end());
+      around.erase(std::unique(around.begin(), around.end()), around.end());
+      face.insert(face.end(), around.begin(), around.end());
+      offset[static_cast<size_t>(f) + 1] = static_cast<int>(face.size());
+      const Eigen::Vector3d c =
+          (t.V.row(t.F(f, 0)) + t.V.row(t.F(f, 1)) + t.V.row(t.F(f, 2))).transpose() / 3.0;
+      double r = 0;
+      for (int k = 0; k < 3; ++k) r = std::max(r, (t.V.row(t.F(f, k)).transpose() - c).norm());
+      center.push_back(c);
+      radius.push_back(r);
+    }
+  }
+};
+
+/// The closest point to q on the target sheet around `start`: a descent over faces sharing a
+/// vertex with the current best one. The images move a few edges per iteration, so this is
+/// the tree's answer at a fraction of its cost where the surface is smooth; where it is not
+/// (the tip of a thin ear, with its other side a fraction of an edge away) the descent stays
+/// on the image's own side, where the tree's answer would flip its triangles.
+ClosestPoint closest_point_near(const AabbTree& tree, const TargetNeighbourhood& nb,
+                                const Eigen::Vector3d& q, int start) {
+  ClosestPoint best = tree.face_distance(q, start);
+  for (int step = 0; step < 64; ++step) {
+    const int from = best.face;
+    for (int i = nb.offset[static_cast<size_t>(from)]; i < nb.offset[static_cast<size_t>(from) + 1];
+         ++i) {
+      const int g = nb.face[static_cast<size_t>(i)];
+      // Lower bound from the face's bounding sphere.
+      const double lb =
+          (q - nb.center[static_cast<size_t>(g)]).norm() - nb.radius[static_cast<size_t>(g)];
+      if (lb > 0 && lb * lb > best.sq_distance) continue;
+      const ClosestPoint c = tree.face_distance(q, g);
+      if (c.sq_distance < best.sq_distance || (c.sq_distance == best.sq_distance && g < best.face))
+        best = c;
+    }
+    if (best.face == from) break;
+  }
+  return best;
+}
+
+/// True if the image of face f is flipped against the target or has zero area: the
+/// evaluation's test, the normal of the target face closest to the centroid. (The corners'
+/// faces do not settle it: where an image triangle's chord crosses a thin part its centroid is
+/// nearer the other side; on horse0->horse5 a test of the corners alone missed 13-36 flips.)
+bool bad_face(const Eigen::MatrixXi& F, int f, const std::vector<ClosestPoint>& img,
+              const AabbTree& tree, const Eigen::MatrixXd& normals) {
+  const ClosestPoint& a = img[static_cast<size_t>(F(f, 0))];
+  const ClosestPoint& b = img[static_cast<size_t>(F(f, 1))];
+  const ClosestPoint& c = img[static_cast<size_t>(F(f, 2))];
+  const Eigen::Vector3d nrm = (b.point - a.point).cross(c.point - a.point);
+  if (nrm.squaredNorm() == 0.0) return true;
+  const Eigen::Vector3d centroid = (a.point + b.point + c.point) / 3.0;
+  const ClosestPoint at = tree.closest_point(centroid, a.face);
+  return nrm.dot(normals.row(at.face).transpose()) < 0.0;
+}
+
+}  // namespace
+
+RefineStats refine_map(const RefineOptions& options, const Mesh& source, const Mesh& target,
+                       const AabbTree& tree, const Eigen::MatrixXd& target_normals,
+                       std::vector<ClosestPoint>& images) {
+  if (options.iterations < 0)
+    throw UsageError("refine_map: iterations must be >= 0, got " +
+                     std::to_string(options.iterations));
+  if (!(options.surface_weight > 0))
+    throw UsageError("refine_map: surface_weight must be > 0, got " +
+                     std::to_string(options.surface_weight));
+  if (!(options.max_step > 0))
+    throw UsageError("refine_map: max_step must be > 0, got " + std::to_string(options.max_step));
+  const int n = source.num_vertices();
+  if (static_cast<int>(images.size()) != n)
+    throw AlgorithmError("refine_map: " + std::to_string(images.size()) +
+                         " images for a source of " + std::to_string(n) + " vertices");
+  RefineStats stats;
+  if (options.iterations == 0 || n == 0 || source.num_faces() == 0) return stats;
+
+  const double area_s = surface_area(source), area_t = surface_area(target);
+  if (!(area_s > 0) || !(area_t > 0)) throw AlgorithmError("refine_map: zero-area mesh");
+  const double scale = std::sqrt(area_t / area_s);
+  const Eigen::MatrixXd Vs = source.V * scale;
+  const Eigen::MatrixXi& F = source.F;
+  const int nf = source.num_faces();
+  const Eigen::MatrixXd cot = cotangent_angles(Vs, F);
+
+  // System matrix: the (positive semi-definite) cotangent Laplacian plus the surface pull.
+  const Eigen::VectorXd areas = mixed_voronoi_areas(Vs, F);
+  const double mean_area = areas.sum() / n;
+  Eigen::VectorXd pull = options.surface_weight * areas / mean_area;
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<size_t>(nf) * 12 + static_cast<size_t>(n));
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
+      const double w = 0.5 * cot(f, k);
+      trip.emplace_back(i, i, w);
+      trip.emplace_back(j, j, w);
+      trip.emplace_back(i, j, -w);
+      trip.emplace_back(j, i, -w);
+    }
+  for (int i = 0; i < n; ++i) trip.emplace_back(i, i, pull(i));
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(trip.begin(), trip.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
+  if (solver.info() != Eigen::Success)
+    throw AlgorithmError("refine_map: factorisation of the system failed");
+
+  const double edge_t = mean_edge_length(target);
+  const double max_step = options.max_step * edge_t;
+  Eigen::MatrixXd y(n, 3);
+  for (int i = 0; i < n; ++i) y.row(i) = images[static_cast<size_t>(i)].point.transpose();
+  const Eigen::MatrixXd y0 = y;
+
+  std::vector<Eigen::Matrix3d> rot(static_cast<size_t>(nf));
+  auto local_step = [&](const Eigen::MatrixXd& x) {
+    // Returns the ARAP energy of x (with the rotations fitted to it).
+    std::vector<double> chunk_energy((nf + 2047) / 2048, 0.0);
+    for_chunks(nf, options.threads, [&](int b, int e) {
+      double en = 0;
+      for (int f = b; f < e; ++f) {
+        // The best rotation maps the source triangle's plane onto the image's (normal to
+        // normal) and turns it in that plane by the angle that best aligns the weighted edges.
+        const int a = F(f, 0), b2 = F(f, 1), c = F(f, 2);
+        Eigen::Matrix3d fs, fi;
+        Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+        if (plane_frame(Vs.row(a).transpose(), Vs.row(b2).transpose(), Vs.row(c).transpose(), fs) &&
+            plane_frame(x.row(a).transpose(), x.row(b2).transpose(), x.row(c).transpose(), fi)) {
+          double cs = 0, sn = 0;
+          for (int k = 0; k < 3; ++k) {
+            const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
+            const Eigen::Vector3d es = (Vs.row(i) - Vs.row(j)).transpose();
+            const Eigen::Vector3d ei = (x.row(i) - x.row(j)).transpose();
+            const double w = 0.5 * cot(f, k);
+            const double sx = es.dot(fs.col(0)), sy = es.dot(fs.col(1));
+            const double ix = ei.dot(fi.col(0)), iy = ei.dot(fi.col(1));
+            cs += w * (sx * ix + sy * iy);
+            sn += w * (sx * iy - sy * ix);
+          }
+          const double th = std::atan2(sn, cs);
+          Eigen::Matrix3d turn = Eigen::Matrix3d::Identity();
+          turn(0, 0) = std::cos(th);
+          turn(0, 1) = -std::sin(th);
+          turn(1, 0) = std::sin(th);
+          turn(1, 1) = std::cos(th);
+          R = fi * turn * fs.transpose();
+        }
+        rot[static_cast<size_t>(f)] = R;
+        for (int k = 0; k < 3; ++k) {
+          const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
+          const Eigen::Vector3d es = (Vs.row(i) - Vs.row(j)).transpose();
+          const Eigen::Vector3d ei = (x.row(i) - x.row(j)).transpose();
+          en += 0.5 * cot(f, k) * (ei - R * es).squaredNorm();
+        }
+      }
+      chunk_energy[static_cast<size_t>(b / 2048)] = en;
+    });
+    double en = 0;
+    for (double c : chunk_energy) en += c;
+    return en / area_t;
+  };
+
+  stats.energy_before = local_step(y);
+  const VertexFaces adjacency(F, n);
+  const TargetNeighbourhood nb(target);
+  std::vector<char> bad(static_cast<size_t>(nf), 0);
+  for_chunks(nf, options.threads, [&](int b, int e) {
+    for (int f = b; f < e; ++f)
+      bad[static_cast<size_t>(f)] = bad_face(F, f, images, tree, target_normals) ? 1 : 0;
+  });
+  for (char b : bad) stats.bad_before += b;
+  Eigen::MatrixXd rhs(n, 3);
+  for (int it = 0; it < options.iterations; ++it) {
+    rhs.setZero();
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
+        const Eigen::Vector3d r =
+            0.5 * cot(f, k) * (rot[static_cast<size_t>(f)] * (Vs.row(i) - Vs.row(j)).transpose());
+        rhs.row(i) += r.transpose();
+        rhs.row(j) -= r.transpose();
+      }
+    for (int i = 0; i < n; ++i) rhs.row(i) += pull(i) * y.row(i);
+    const Eigen::MatrixXd x = solver.solve(rhs);
+    if (!x.allFinite()) throw AlgorithmError("refine_map: the solve gave non-finite positions");
+    // Candidate images; a projection that jumps (to a touching surface) is not taken.
+    std::vector<ClosestPoint> cand = images;
+    std::vector<int> rejected_chunk((n + 2047) / 2048, 0);
+    for_chunks(n, options.threads, [&](int b, int e) {
+      for (int i = b; i < e; ++i) {
+        const ClosestPoint& img = images[static_cast<size_t>(i)];
+        const Eigen::Vector3d q = x.row(i).transpose();
+        const ClosestPoint c = closest_point_near(tree, nb, q, img.face);
+        if ((c.point - img.point).norm() > max_step) {
+          ++rejected_chunk[static_cast<size_t>(b / 2048)];
+          continue;
+        }
+        cand[static_cast<size_t>(i)] = c;
+      }
+    });
+    for (int r : rejected_chunk) stats.rejected_jumps += r;
+    // No new flipped or degenerate image triangle: the vertices of every face that turns bad
+    // keep their images, until no face turns bad (at worst every vertex keeps its image).
+    std::vector<char> now(static_cast<size_t>(nf), 0);
+    for_chunks(nf, options.threads, [&](int b, int e) {
+      for (int f = b; f < e; ++f)
+        now[static_cast<size_t>(f)] = bad_face(F, f, cand, tree, target_normals) ? 1 : 0;
+    });
+    std::vector<int> check;
+    for (int f = 0; f < nf; ++f)
+      if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
+    while (!check.empty()) {
+      std::vector<int> reverted;
+      for (int f : check)
+        if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)])
+          for (int k = 0; k < 3; ++k) {
+            const int v = F(f, k);
+            ClosestPoint& c = cand[static_cast<size_t>(v)];
+            const ClosestPoint& o = images[static_cast<size_t>(v)];
+            if (c.face != o.face || c.point != o.point) {
+              c = o;
+              reverted.push_back(v);
+            }
+          }
+      stats.reverted += static_cast<int>(reverted.size());
+      std::vector<int> faces;
+      for (int v : reverted) adjacency.each(v, [&](int f) { faces.push_back(f); });
+      std::sort(faces.begin(), faces.end());
+      faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+      check.clear();
+      for (int f : faces) {
+        now[static_cast<size_t>(f)] = bad_face(F, f, cand, tree, target_normals) ? 1 : 0;
+        if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
+      }
+      if (reverted.empty()) break;  // only faces whose corners all kept their images: bad before
+    }
+    images.swap(cand);
+    bad.swap(now);
+    for (int i = 0; i < n; ++i) y.row(i) = images[static_cast<size_t>(i)].point.transpose();
+    stats.iterations = it + 1;
+    const double en = local_step(y);
+    stats.energy_after = en;
+  }
+  for (char b : bad) stats.bad_after += b;
+  double sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const double d = (y.row(i) - y0.row(i)).norm() / edge_t;
+    sum += d;
+    stats.max_move = std::max(stats.max_move, d);
+  }
+  stats.mean_move = sum / n;
+  return stats;
+}
+
+}  // namespace xparam

@@ -1,0 +1,164 @@
+// refine_map: the ARAP relaxation on the target leaves exact maps alone (identity, a scaled
+// copy), relaxes a planted local slide, never adds a flipped triangle, and does not depend on
+// the thread count.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/aabb_tree.h"
+#include "common/errors.h"
+#include "common/map_orientation.h"
+#include "common/synthetic_shapes.h"
+#include "stages/reproject/refine_map.h"
+
+using namespace xparam;
+
+namespace {
+
+std::vector<ClosestPoint> images_of(const Eigen::MatrixXd& P, const AabbTree& tree) {
+  std::vector<ClosestPoint> img(static_cast<size_t>(P.rows()));
+  for (Eigen::Index v = 0; v < P.rows(); ++v)
+    img[static_cast<size_t>(v)] = tree.closest_point(P.row(v).transpose());
+  return img;
+}
+
+int flips_of(const Mesh& m, const std::vector<ClosestPoint>& img, const AabbTree& tree,
+             const Eigen::MatrixXd& n) {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<int> f;
+  for (const auto& c : img) {
+    p.push_back(c.point);
+    f.push_back(c.face);
+  }
+  std::vector<char> fl = flipped_image_faces(m.F, p, f, tree, n);
+  return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
+}
+
+double mean_error(const Eigen::MatrixXd& truth, const std::vector<ClosestPoint>& img) {
+  double s = 0;
+  for (Eigen::Index v = 0; v < truth.rows(); ++v)
+    s += (img[static_cast<size_t>(v)].point - truth.row(v).transpose()).norm();
+  return s / static_cast<double>(truth.rows());
+}
+
+double max_error(const Eigen::MatrixXd& truth, const std::vector<ClosestPoint>& img) {
+  double s = 0;
+  for (Eigen::Index v = 0; v < truth.rows(); ++v)
+    s = std::max(s, (img[static_cast<size_t>(v)].point - truth.row(v).transpose()).norm());
+  return s;
+}
+
+// The capsule lies along x (cap centres at x = -1 and 1). The vertices of the cylinder's middle
+// slide along the axis by a smooth bump of half-width `width`: up to `amount` at x = 0, so one
+// side of the bump is stretched and the other compressed, as a part map that slides a feature
+// along a limb does.
+Eigen::MatrixXd slid(const Mesh& m, double amount, double width = 0.3) {
+  Eigen::MatrixXd P = m.V;
+  for (int v = 0; v < m.num_vertices(); ++v) {
+    const double x = m.V(v, 0) / width;
+    if (std::abs(x) < 1.0) P(v, 0) += amount * std::cos(0.5 * M_PI * x) * std::cos(0.5 * M_PI * x);
+  }
+  return P;
+}
+
+RefineOptions on() { return RefineOptions(); }
+
+}  // namespace
+
+TEST(RefineMap, CapsuleRunsAlongX) {
+  const Mesh m = make_capsule().mesh;
+  const Eigen::Vector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
+  EXPECT_NEAR(hi.x() - lo.x(), 2.6, 0.02) << "the tests assume the capsule's axis is x";
+  EXPECT_NEAR(hi.y() - lo.y(), 0.6, 0.02) << "the tests assume the capsule's axis is x";
+}
+
+TEST(RefineMap, IdentityIsLeftAlone) {
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = images_of(m.V, tree);
+  const RefineStats st = refine_map(on(), m, m, tree, n, img);
+  EXPECT_EQ(st.iterations, 10) << "the refinement should run its iterations";
+  EXPECT_LT(st.energy_before, 1e-12) << "the identity is rigid: its ARAP energy is zero";
+  EXPECT_LT(max_error(m.V, img), 1e-9) << "the refinement moved the images of an exact map";
+}
+
+TEST(RefineMap, ScaledCopyIsLeftAlone) {
+  // The target is the source scaled by 2.5 and moved: the global scale is part of the model.
+  const Mesh m = make_capsule().mesh;
+  Mesh t = m;
+  t.V = (m.V * 2.5).rowwise() + Eigen::RowVector3d(3, -1, 2);
+  const AabbTree tree(t);
+  const Eigen::MatrixXd n = face_unit_normals(t);
+  std::vector<ClosestPoint> img = images_of(t.V, tree);
+  refine_map(on(), m, t, tree, n, img);
+  EXPECT_LT(max_error(t.V, img), 1e-8) << "a similarity is rigid up to the global scale";
+}
+
+TEST(RefineMap, SpreadsAPlantedSlideWithoutFlips) {
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  double edge = 0;
+  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
+  edge /= m.num_faces();
+  // A slide of 2 mean edges over a bump 10 edges wide: the kind of error the stitched maps
+  // have at part boundaries.
+  std::vector<ClosestPoint> img = images_of(slid(m, 2.0 * edge, 5.0 * edge), tree);
+  ASSERT_EQ(flips_of(m, img, tree, n), 0) << "the slid map should still be fold-free";
+  const double mean_before = mean_error(m.V, img), max_before = max_error(m.V, img);
+  ASSERT_GT(max_before, 1.9 * edge) << "the planted slide should be a real error";
+  const RefineStats st = refine_map(RefineOptions(), m, m, tree, n, img);
+  // The local strain relaxes: the peak error falls (measured 2.0 -> 0.54 edges). What is left
+  // is a slide spread along the cylinder, which costs little rigidity and relaxes slowly, so
+  // the mean error stays (measured 0.220 -> 0.219 edges).
+  EXPECT_LT(st.energy_after, 0.1 * st.energy_before) << "the ARAP energy should drop tenfold";
+  EXPECT_LT(max_error(m.V, img), 0.35 * max_before)
+      << "the refinement should relax the bump's peak (" << max_before / edge << " -> "
+      << max_error(m.V, img) / edge << " edges)";
+  EXPECT_LT(mean_error(m.V, img), 1.1 * mean_before) << "the refinement moved images away";
+  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the refinement flipped triangles";
+  EXPECT_LE(st.bad_after, st.bad_before) << "the refinement may never add flipped triangles";
+}
+
+TEST(RefineMap, SameResultOnAnyThreadCount) {
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> a = images_of(slid(m, 0.2), tree), b = a;
+  RefineOptions o = on();
+  o.threads = 1;
+  refine_map(o, m, m, tree, n, a);
+  o.threads = 2;
+  refine_map(o, m, m, tree, n, b);
+  for (size_t v = 0; v < a.size(); ++v) {
+    ASSERT_EQ(a[v].face, b[v].face) << "vertex " << v << ": the thread count changed the map";
+    ASSERT_EQ(a[v].point, b[v].point) << "vertex " << v << ": the thread count changed the map";
+  }
+}
+
+TEST(RefineMap, DisabledAndBadOptions) {
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = images_of(slid(m, 0.2), tree);
+  const std::vector<ClosestPoint> copy = img;
+  RefineOptions off;
+  off.iterations = 0;
+  const RefineStats st = refine_map(off, m, m, tree, n, img);
+  EXPECT_EQ(st.iterations, 0) << "iterations = 0 must disable the refinement";
+  EXPECT_EQ(img[7].point, copy[7].point) << "a disabled refinement changed the map";
+  RefineOptions bad = on();
+  bad.surface_weight = 0;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "surface_weight 0 accepted";
+  bad = on();
+  bad.max_step = -1;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "max_step < 0 accepted";
+  bad = on();
+  bad.iterations = -2;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "iterations < 0 accepted";
+  std::vector<ClosestPoint> short_images(3);
+  EXPECT_THROW(refine_map(on(), m, m, tree, n, short_images), AlgorithmError)
+      << "an image count that does not match the source must be refused";
+}
