@@ -16,6 +16,9 @@ namespace xparam {
 
 namespace {
 
+/// See min_area2 in refine_map.
+constexpr double kCollapsedArea = 1e-4;
+
 /// Chunks of [0, n) for parallel_for: fixed boundaries, so the result does not depend on the
 /// thread count.
 void for_chunks(int n, int threads, const std::function<void(int, int)>& work) {
@@ -100,17 +103,19 @@ ClosestPoint closest_point_near(const AabbTree& tree, const TargetNeighbourhood&
   return best;
 }
 
-/// True if the image of face f is flipped against the target or has zero area: the
+/// True if the image of face f is flipped against the target or collapsed (twice its area, squared,
+/// at most min_area2(f)): the
 /// evaluation's test, the normal of the target face closest to the centroid. (The corners'
 /// faces do not settle it: where an image triangle's chord crosses a thin part its centroid is
 /// nearer the other side; on horse0->horse5 a test of the corners alone missed 13-36 flips.)
 bool bad_face(const Eigen::MatrixXi& F, int f, const std::vector<ClosestPoint>& img,
-              const AabbTree& tree, const Eigen::MatrixXd& normals) {
+              const Eigen::VectorXd& min_area2, const AabbTree& tree,
+              const Eigen::MatrixXd& normals) {
   const ClosestPoint& a = img[static_cast<size_t>(F(f, 0))];
   const ClosestPoint& b = img[static_cast<size_t>(F(f, 1))];
   const ClosestPoint& c = img[static_cast<size_t>(F(f, 2))];
   const Eigen::Vector3d nrm = (b.point - a.point).cross(c.point - a.point);
-  if (nrm.squaredNorm() == 0.0) return true;
+  if (!(nrm.squaredNorm() > min_area2(f))) return true;
   const Eigen::Vector3d centroid = (a.point + b.point + c.point) / 3.0;
   const ClosestPoint at = tree.closest_point(centroid, a.face);
   return nrm.dot(normals.row(at.face).transpose()) < 0.0;
@@ -222,11 +227,18 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
 
   stats.energy_before = local_step(y);
   const VertexFaces adjacency(F, n);
+  // An image triangle below kCollapsedArea of its (scaled) source triangle's area counts as
+  // collapsed: projections onto a target corner can put two corners on one point.
+  Eigen::VectorXd min_area2(nf);
+  for (int f = 0; f < nf; ++f) {
+    const Eigen::Vector3d p0 = Vs.row(F(f, 0)), p1 = Vs.row(F(f, 1)), p2 = Vs.row(F(f, 2));
+    min_area2(f) = std::pow(kCollapsedArea * (p1 - p0).cross(p2 - p0).norm(), 2);
+  }
   const TargetNeighbourhood nb(target);
   std::vector<char> bad(static_cast<size_t>(nf), 0);
   for_chunks(nf, options.threads, [&](int b, int e) {
     for (int f = b; f < e; ++f)
-      bad[static_cast<size_t>(f)] = bad_face(F, f, images, tree, target_normals) ? 1 : 0;
+      bad[static_cast<size_t>(f)] = bad_face(F, f, images, min_area2, tree, target_normals) ? 1 : 0;
   });
   for (char b : bad) stats.bad_before += b;
   Eigen::MatrixXd rhs(n, 3);
@@ -264,7 +276,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     std::vector<char> now(static_cast<size_t>(nf), 0);
     for_chunks(nf, options.threads, [&](int b, int e) {
       for (int f = b; f < e; ++f)
-        now[static_cast<size_t>(f)] = bad_face(F, f, cand, tree, target_normals) ? 1 : 0;
+        now[static_cast<size_t>(f)] = bad_face(F, f, cand, min_area2, tree, target_normals) ? 1 : 0;
     });
     std::vector<int> check;
     for (int f = 0; f < nf; ++f)
@@ -289,7 +301,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
       check.clear();
       for (int f : faces) {
-        now[static_cast<size_t>(f)] = bad_face(F, f, cand, tree, target_normals) ? 1 : 0;
+        now[static_cast<size_t>(f)] = bad_face(F, f, cand, min_area2, tree, target_normals) ? 1 : 0;
         if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
       }
       if (reverted.empty()) break;  // only faces whose corners all kept their images: bad before
