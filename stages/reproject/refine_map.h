@@ -33,7 +33,7 @@ namespace xparam {
 struct RefineOptions {
   /// Local-global iterations; 0 disables the refinement. Measured on the development pairs
   /// (5 runs each): 5, 10, 20 iterations at surface_weight 1 gave cat0->cat1 (5k) means of
-  /// 0.0298, 0.0288, 0.0278 against 0.0332 without, at 0.1 s per 10 iterations on 19k vertices.
+  /// 0.0298, 0.0288, 0.0278 against 0.0332 without; 10 iterations cost about 0.5 s on 19k vertices.
   int iterations = 10;
   /// Weight c of the pull toward the surface, relative to the rigidity term (see above). A low
   /// weight lets smooth (long) slides relax faster: at 0.3 and 10 iterations the means were
