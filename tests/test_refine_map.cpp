@@ -11,8 +11,10 @@
 #include "common/map_orientation.h"
 #include "common/synthetic_shapes.h"
 #include "stages/reproject/refine_map.h"
+#include "test_support.h"
 
 using namespace xparam;
+using xparam::testing::flips_of;
 
 namespace {
 
@@ -21,18 +23,6 @@ std::vector<ClosestPoint> images_of(const Eigen::MatrixXd& P, const AabbTree& tr
   for (Eigen::Index v = 0; v < P.rows(); ++v)
     img[static_cast<size_t>(v)] = tree.closest_point(P.row(v).transpose());
   return img;
-}
-
-int flips_of(const Mesh& m, const std::vector<ClosestPoint>& img, const AabbTree& tree,
-             const Eigen::MatrixXd& n) {
-  std::vector<Eigen::Vector3d> p;
-  std::vector<int> f;
-  for (const auto& c : img) {
-    p.push_back(c.point);
-    f.push_back(c.face);
-  }
-  std::vector<char> fl = flipped_image_faces(m.F, p, f, tree, n);
-  return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
 }
 
 double mean_error(const Eigen::MatrixXd& truth, const std::vector<ClosestPoint>& img) {

@@ -10,8 +10,10 @@
 #include "common/synthetic_shapes.h"
 #include "common/untangle_in_charts.h"
 #include "common/untangle_map.h"
+#include "test_support.h"
 
 using namespace xparam;
+using xparam::testing::flips_of;
 
 namespace {
 
@@ -20,18 +22,6 @@ std::vector<ClosestPoint> identity_images(const Mesh& m, const AabbTree& tree) {
   for (int v = 0; v < m.num_vertices(); ++v)
     img[static_cast<size_t>(v)] = tree.closest_point(m.V.row(v).transpose());
   return img;
-}
-
-int flips_of(const Mesh& m, const std::vector<ClosestPoint>& img, const AabbTree& tree,
-             const Eigen::MatrixXd& n) {
-  std::vector<Eigen::Vector3d> p;
-  std::vector<int> f;
-  for (const auto& c : img) {
-    p.push_back(c.point);
-    f.push_back(c.face);
-  }
-  std::vector<char> fl = flipped_image_faces(m.F, p, f, tree, n);
-  return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
 }
 
 // The identity map of the test capsule onto itself, with the tree and face normals the

@@ -153,20 +153,8 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   const Eigen::VectorXd areas = mixed_voronoi_areas(Vs, F);
   const double mean_area = areas.sum() / n;
   Eigen::VectorXd pull = options.surface_weight * areas / mean_area;
-  std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<size_t>(nf) * 12 + static_cast<size_t>(n));
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
-      const double w = 0.5 * cot(f, k);
-      trip.emplace_back(i, i, w);
-      trip.emplace_back(j, j, w);
-      trip.emplace_back(i, j, -w);
-      trip.emplace_back(j, i, -w);
-    }
-  for (int i = 0; i < n; ++i) trip.emplace_back(i, i, pull(i));
-  Eigen::SparseMatrix<double> A(n, n);
-  A.setFromTriplets(trip.begin(), trip.end());
+  Eigen::SparseMatrix<double> A = -cotangent_laplacian(Vs, F);
+  for (int i = 0; i < n; ++i) A.coeffRef(i, i) += pull(i);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
   if (solver.info() != Eigen::Success)
     throw AlgorithmError("refine_map: factorisation of the system failed");
