@@ -1,6 +1,6 @@
 // refine_map: the ARAP relaxation on the target leaves exact maps alone (identity, a scaled
-// copy), relaxes a planted local slide, never adds a flipped triangle, and does not depend on
-// the thread count.
+// copy), relaxes a planted local slide (and with the isotropic pull too), never adds a flipped
+// triangle, and does not depend on the thread count.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -69,7 +69,8 @@ TEST(RefineMap, IdentityIsLeftAlone) {
   const Eigen::MatrixXd n = face_unit_normals(m);
   std::vector<ClosestPoint> img = images_of(m.V, tree);
   const RefineStats st = refine_map(on(), m, m, tree, n, img);
-  EXPECT_EQ(st.iterations, 10) << "the refinement should run its iterations";
+  EXPECT_EQ(st.iterations, RefineOptions().iterations)
+      << "the refinement should run its iterations";
   EXPECT_LT(st.energy_before, 1e-12) << "the identity is rigid: its ARAP energy is zero";
   EXPECT_LT(max_error(m.V, img), 1e-9) << "the refinement moved the images of an exact map";
 }
@@ -100,16 +101,41 @@ TEST(RefineMap, SpreadsAPlantedSlideWithoutFlips) {
   const double mean_before = mean_error(m.V, img), max_before = max_error(m.V, img);
   ASSERT_GT(max_before, 1.9 * edge) << "the planted slide should be a real error";
   const RefineStats st = refine_map(RefineOptions(), m, m, tree, n, img);
-  // The local strain relaxes: the peak error falls (measured 2.0 -> 0.54 edges). What is left
-  // is a slide spread along the cylinder, which costs little rigidity and relaxes slowly, so
-  // the mean error stays (measured 0.220 -> 0.219 edges).
-  EXPECT_LT(st.energy_after, 0.1 * st.energy_before) << "the ARAP energy should drop tenfold";
-  EXPECT_LT(max_error(m.V, img), 0.35 * max_before)
+  // The local strain relaxes and the images slide back: measured peak 2.0 -> 0.17 edges, mean
+  // 0.220 -> 0.127 edges (what is left is the slide spread along the cylinder, which costs
+  // little rigidity and relaxes slowly), energy / 700.
+  EXPECT_LT(st.energy_after, 0.01 * st.energy_before) << "the ARAP energy should drop 100-fold";
+  EXPECT_LT(max_error(m.V, img), 0.15 * max_before)
       << "the refinement should relax the bump's peak (" << max_before / edge << " -> "
       << max_error(m.V, img) / edge << " edges)";
-  EXPECT_LT(mean_error(m.V, img), 1.1 * mean_before) << "the refinement moved images away";
+  EXPECT_LT(mean_error(m.V, img), 0.75 * mean_before)
+      << "the refinement should undo part of the slide (" << mean_before / edge << " -> "
+      << mean_error(m.V, img) / edge << " edges)";
   EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the refinement flipped triangles";
   EXPECT_LE(st.bad_after, st.bad_before) << "the refinement may never add flipped triangles";
+}
+
+TEST(RefineMap, IsotropicPullRelaxesThePeak) {
+  // normal_weight 0: one pre-factored direct solve per iteration, the pull holding the images
+  // in every direction, so the spread slide stays (measured peak 2.0 -> 0.54 edges at weight
+  // 0.3, mean 0.220 -> 0.219).
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  double edge = 0;
+  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
+  edge /= m.num_faces();
+  std::vector<ClosestPoint> img = images_of(slid(m, 2.0 * edge, 5.0 * edge), tree);
+  const double mean_before = mean_error(m.V, img), max_before = max_error(m.V, img);
+  RefineOptions iso;
+  iso.iterations = 10;
+  iso.surface_weight = 0.3;
+  iso.normal_weight = 0;
+  const RefineStats st = refine_map(iso, m, m, tree, n, img);
+  EXPECT_LT(st.energy_after, 0.1 * st.energy_before) << "the ARAP energy should drop tenfold";
+  EXPECT_LT(max_error(m.V, img), 0.35 * max_before) << "the bump's peak should relax";
+  EXPECT_LT(mean_error(m.V, img), 1.1 * mean_before) << "the refinement moved images away";
+  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the refinement flipped triangles";
 }
 
 TEST(RefineMap, SameResultOnAnyThreadCount) {
@@ -145,6 +171,12 @@ TEST(RefineMap, DisabledAndBadOptions) {
   bad = on();
   bad.max_step = -1;
   EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "max_step < 0 accepted";
+  bad = on();
+  bad.normal_weight = -1;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "normal_weight < 0 accepted";
+  bad = on();
+  bad.cg_iterations = 0;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "cg_iterations 0 accepted";
   bad = on();
   bad.iterations = -2;
   EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "iterations < 0 accepted";

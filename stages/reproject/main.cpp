@@ -76,6 +76,10 @@ int main(int argc, char** argv) {
                   "as-rigid-as-possible relaxation on the target: iterations (0: off)");
   stage.add_param("--refine-surface-weight", opt.refine.surface_weight,
                   "... weight of the pull toward the surface");
+  stage.add_param("--refine-normal-weight", opt.refine.normal_weight,
+                  "... if > 0: weight of the pull across the surface (the other only along it)");
+  stage.add_param("--refine-cg-iterations", opt.refine.cg_iterations,
+                  "... conjugate-gradient iterations per solve with --refine-normal-weight");
   stage.add_param("--refine-max-step", opt.refine.max_step,
                   "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
@@ -103,8 +107,8 @@ int main(int argc, char** argv) {
                " max target edges, " + std::to_string(r.refine.rejected_jumps) +
                " jumps not taken, " + std::to_string(r.refine.reverted) +
                " moves undone; flipped " + std::to_string(r.refine.bad_before) + " -> " +
-               std::to_string(r.refine.bad_after) + " (" +
-               std::to_string(r.refine_flipped_exact) + " by the evaluation's test)");
+               std::to_string(r.refine.bad_after) + " (" + std::to_string(r.refine_flipped_exact) +
+               " by the evaluation's test)");
     const ChartUntangleStats& ch = r.untangle.chart;
     log_info("reproject: chart untangling: " + std::to_string(ch.flipped_before) + " -> " +
              std::to_string(ch.flipped_after) + " flipped or zero-area image triangles, " +

@@ -132,6 +132,12 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   if (!(options.surface_weight > 0))
     throw UsageError("refine_map: surface_weight must be > 0, got " +
                      std::to_string(options.surface_weight));
+  if (!(options.normal_weight >= 0))
+    throw UsageError("refine_map: normal_weight must be >= 0, got " +
+                     std::to_string(options.normal_weight));
+  if (options.cg_iterations < 1)
+    throw UsageError("refine_map: cg_iterations must be >= 1, got " +
+                     std::to_string(options.cg_iterations));
   if (!(options.max_step > 0))
     throw UsageError("refine_map: max_step must be > 0, got " + std::to_string(options.max_step));
   const int n = source.num_vertices();
@@ -149,12 +155,22 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   const int nf = source.num_faces();
   const Eigen::MatrixXd cot = cotangent_angles(Vs, F);
 
-  // System matrix: the (positive semi-definite) cotangent Laplacian plus the surface pull.
+  // System matrix: the (positive semi-definite) cotangent Laplacian plus the surface pull. With
+  // an anisotropic pull (normal_weight) the system changes with the images' normals; it is
+  // solved by conjugate gradients preconditioned with the isotropic matrix at the geometric mean
+  // of the two weights (pre-factored once).
   const Eigen::VectorXd areas = mixed_voronoi_areas(Vs, F);
   const double mean_area = areas.sum() / n;
-  Eigen::VectorXd pull = options.surface_weight * areas / mean_area;
-  Eigen::SparseMatrix<double> A = -cotangent_laplacian(Vs, F);
-  for (int i = 0; i < n; ++i) A.coeffRef(i, i) += pull(i);
+  const double w_t = options.surface_weight;
+  const double w_n = options.normal_weight > 0 ? options.normal_weight : w_t;
+  const bool anisotropic = w_n != w_t;
+  const Eigen::VectorXd rel_area = areas / mean_area;
+  const Eigen::VectorXd pull = w_t * rel_area;
+  const Eigen::VectorXd pull_n = w_n * rel_area;
+  const Eigen::SparseMatrix<double> L = -cotangent_laplacian(Vs, F);
+  Eigen::SparseMatrix<double> A = L;
+  const double w_pre = anisotropic ? std::sqrt(w_t * w_n) : w_t;
+  for (int i = 0; i < n; ++i) A.coeffRef(i, i) += w_pre * rel_area(i);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(A);
   if (solver.info() != Eigen::Success)
     throw AlgorithmError("refine_map: factorisation of the system failed");
@@ -240,8 +256,41 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
         rhs.row(i) += r.transpose();
         rhs.row(j) -= r.transpose();
       }
-    for (int i = 0; i < n; ++i) rhs.row(i) += pull(i) * y.row(i);
-    const Eigen::MatrixXd x = solver.solve(rhs);
+    Eigen::MatrixXd x;
+    if (!anisotropic) {
+      for (int i = 0; i < n; ++i) rhs.row(i) += pull(i) * y.row(i);
+      x = solver.solve(rhs);
+    } else {
+      // D(X)_i = pull_t X_i + (pull_n - pull_t) (n_i . X_i) n_i, n_i the image's face normal.
+      Eigen::MatrixXd nrm(n, 3);
+      for (int i = 0; i < n; ++i)
+        nrm.row(i) = target_normals.row(images[static_cast<size_t>(i)].face);
+      auto pull_of = [&](const Eigen::MatrixXd& X) {
+        Eigen::MatrixXd D(n, 3);
+        for (int i = 0; i < n; ++i)
+          D.row(i) =
+              pull(i) * X.row(i) + (pull_n(i) - pull(i)) * X.row(i).dot(nrm.row(i)) * nrm.row(i);
+        return D;
+      };
+      rhs += pull_of(y);
+      x = y;
+      Eigen::MatrixXd r = rhs - L * x - pull_of(x);
+      Eigen::MatrixXd z = solver.solve(r);
+      Eigen::MatrixXd d = z;
+      double rz = (r.array() * z.array()).sum();
+      for (int k = 0; k < options.cg_iterations && rz > 0; ++k) {
+        const Eigen::MatrixXd Ad = L * d + pull_of(d);
+        const double dAd = (d.array() * Ad.array()).sum();
+        if (!(dAd > 0)) break;
+        const double alpha = rz / dAd;
+        x += alpha * d;
+        r -= alpha * Ad;
+        z = solver.solve(r);
+        const double rz_new = (r.array() * z.array()).sum();
+        d = z + (rz_new / rz) * d;
+        rz = rz_new;
+      }
+    }
     if (!x.allFinite()) throw AlgorithmError("refine_map: the solve gave non-finite positions");
     // Candidate images; a projection that jumps (to a touching surface) is not taken.
     std::vector<ClosestPoint> cand = images;

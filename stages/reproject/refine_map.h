@@ -9,14 +9,18 @@
 // term (an ICP-like point-to-closest-point pull):
 //   local   R_t = the rotation that best maps source triangle t's edges onto its image's;
 //   global  minimise sum_t sum_edges w_e |(x_i - x_j) - s R_t (v_i - v_j)|^2
-//                    + c / h^2 sum_i a_i |x_i - y_i|^2
+//                    + 1 / h^2 sum_i a_i (c_t |T_i (x_i - y_i)|^2 + c_n (n_i . (x_i - y_i))^2)
 //           (w_e cotangent weights, s the global scale sqrt(area_T / area_S), a_i the source
-//           Voronoi areas scaled by s^2, h^2 their mean, y_i the current images), one
-//           pre-factored sparse solve for the three coordinates;
+//           Voronoi areas scaled by s^2, h^2 their mean, y_i the current images, n_i the normal
+//           of y_i's target face and T_i the projection onto its plane): with c_t = c_n one
+//           pre-factored sparse solve for the three coordinates, otherwise a few conjugate-
+//           gradient steps preconditioned by it. A weak pull along the surface (c_t) lets the
+//           images slide back where a part map moved them, a strong one across it (c_n) keeps
+//           the solve near the surface;
 //   project y_i = the closest point of the target to x_i near y_i's face (a descent over
 //           neighbouring faces: cheap, and it stays on the image's sheet where another touches).
 // Local strain relaxes in a few iterations; a slide spread along a whole limb costs little
-// rigidity and, held by the surface pull, relaxes slowly (a low weight speeds it up).
+// rigidity and relaxes slowly (the weaker c_t, the faster).
 // A projection that jumps further than max_step mean target edges (to a touching surface: a
 // tail against a rump) is not taken, and no move may flip an image triangle: the corners of a
 // triangle that a move flips (by the evaluation's test) keep their images, so the refinement
@@ -31,15 +35,26 @@
 namespace xparam {
 
 struct RefineOptions {
-  /// Local-global iterations; 0 disables the refinement. Measured on the development pairs
-  /// (5 runs each): 5, 10, 20 iterations at surface_weight 1 gave cat0->cat1 (5k) means of
-  /// 0.0298, 0.0288, 0.0278 against 0.0332 without; 10 iterations cost about 0.5 s on 19k vertices.
-  int iterations = 10;
-  /// Weight c of the pull toward the surface, relative to the rigidity term (see above). A low
-  /// weight lets smooth (long) slides relax faster: at 0.3 and 10 iterations the means were
-  /// cat5k 0.0278, horse 0.0117, wolf 0.0066 (1: 0.0288, 0.0124, 0.0072; 0.1: 0.0291, 0.0111,
-  /// 0.0062, but lion->cat 0.0315 against 0.0303 at 0.3).
-  double surface_weight = 0.3;
+  /// Local-global iterations; 0 disables the refinement.
+  int iterations = 15;
+  /// Weight c of the pull toward the surface along it (and across it unless normal_weight is
+  /// set), relative to the rigidity term (see above). A low weight lets slides relax faster.
+  double surface_weight = 0.03;
+  /// If > 0, the pull across the surface (along the normal of the image's target face) has
+  /// this weight instead, so the images may slide along the surface while the solve stays near
+  /// it; the solve is then conjugate gradients (cg_iterations, warm-started from the images,
+  /// preconditioned with the isotropic system at the geometric mean of the two weights).
+  double normal_weight = 1.0;
+  int cg_iterations = 3;
+  // Measured (means over seeds 1/2/3/7 + unshuffled, cat5k / horse / wolf / lion->cat, against
+  // 0.0332 / 0.0138 / 0.0091 / 0.0342 without the refinement):
+  //   isotropic 0.3, 10 iterations:               0.0278 / 0.0117 / 0.0066 / 0.0303
+  //   isotropic 1, 5 / 10 / 20 iterations: cat5k 0.0298 / 0.0288 / 0.0278
+  //   0.03 + normal 1, 10 iterations, cg 10:      0.0261 / 0.0112 / 0.0040 / 0.0316
+  //   ... cg 5:                                   0.0265 / 0.0107 / 0.0043 / 0.0314
+  //   0.03 + normal 1, 15 iterations, cg 3:       0.0264 / 0.0105 / 0.0043 / 0.0306 (default)
+  //   0.03 + normal 3, 10 iterations, cg 5:       0.0266 / 0.0109 / 0.0047 / 0.0303
+  // The default costs about 1 s on the 19k-vertex horse (isotropic 10 iterations: 0.6 s).
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
   int threads = 0;  ///< 0: all cores (the result does not depend on it)
