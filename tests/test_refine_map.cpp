@@ -138,6 +138,33 @@ TEST(RefineMap, IsotropicPullRelaxesThePeak) {
   EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the refinement flipped triangles";
 }
 
+TEST(RefineMap, SkipsMapsWithManyFlips) {
+  // One planted fold: v reflected across the midpoint of its face's opposite edge.
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = images_of(slid(m, 0.2), tree);
+  const int v = m.F(100, 0), u = m.F(100, 1), w = m.F(100, 2);
+  img[static_cast<size_t>(v)] =
+      tree.closest_point(img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
+                         img[static_cast<size_t>(v)].point);
+  ASSERT_GT(flips_of(m, img, tree, n), 0) << "the planted fold should flip triangles";
+  const std::vector<ClosestPoint> copy = img;
+  RefineOptions strict;
+  strict.max_bad_fraction = 0;
+  const RefineStats st = refine_map(strict, m, m, tree, n, img);
+  EXPECT_TRUE(st.skipped) << "a map with more bad triangles than max_bad_fraction is refined";
+  EXPECT_GT(st.bad_before, 0) << "the skip should report the bad triangles";
+  for (size_t i = 0; i < img.size(); ++i)
+    ASSERT_EQ(img[i].point, copy[i].point) << "a skipped refinement changed vertex " << i;
+  // The fold flips 75 of the capsule's 3810 triangles (2 %).
+  std::vector<ClosestPoint> again = copy;
+  RefineOptions lenient;
+  lenient.max_bad_fraction = 0.05;
+  EXPECT_FALSE(refine_map(lenient, m, m, tree, n, again).skipped)
+      << "a map with fewer bad triangles than max_bad_fraction should be refined";
+}
+
 TEST(RefineMap, SameResultOnAnyThreadCount) {
   const Mesh m = make_capsule().mesh;
   const AabbTree tree(m);
@@ -177,6 +204,9 @@ TEST(RefineMap, DisabledAndBadOptions) {
   bad = on();
   bad.cg_iterations = 0;
   EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "cg_iterations 0 accepted";
+  bad = on();
+  bad.max_bad_fraction = -0.5;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "max_bad_fraction < 0 accepted";
   bad = on();
   bad.iterations = -2;
   EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "iterations < 0 accepted";

@@ -80,6 +80,8 @@ int main(int argc, char** argv) {
                   "... if > 0: weight of the pull across the surface (the other only along it)");
   stage.add_param("--refine-cg-iterations", opt.refine.cg_iterations,
                   "... conjugate-gradient iterations per solve with --refine-normal-weight");
+  stage.add_param("--refine-max-bad-fraction", opt.refine.max_bad_fraction,
+                  "... skipped when more of the untangled map's triangles are flipped");
   stage.add_param("--refine-max-step", opt.refine.max_step,
                   "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
@@ -99,7 +101,10 @@ int main(int argc, char** argv) {
     ReprojectResult r = run_reproject(opt, S.mesh, T.mesh, sm.position);
     log_info("reproject: " + std::to_string(r.map.size()) + " vertices, mean distance moved " +
              std::to_string(r.mean_distance) + ", max " + std::to_string(r.max_distance));
-    if (r.refine.iterations > 0)
+    if (r.refine.skipped)
+      log_info("reproject: refinement skipped: " + std::to_string(r.refine.bad_before) +
+               " flipped or collapsed image triangles, more than --refine-max-bad-fraction");
+    else if (r.refine.iterations > 0)
       log_info("reproject: refinement: " + std::to_string(r.refine.iterations) +
                " iterations, ARAP energy " + std::to_string(r.refine.energy_before) + " -> " +
                std::to_string(r.refine.energy_after) + ", images moved " +

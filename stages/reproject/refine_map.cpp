@@ -138,6 +138,9 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   if (options.cg_iterations < 1)
     throw UsageError("refine_map: cg_iterations must be >= 1, got " +
                      std::to_string(options.cg_iterations));
+  if (!(options.max_bad_fraction >= 0))
+    throw UsageError("refine_map: max_bad_fraction must be >= 0, got " +
+                     std::to_string(options.max_bad_fraction));
   if (!(options.max_step > 0))
     throw UsageError("refine_map: max_step must be > 0, got " + std::to_string(options.max_step));
   const int n = source.num_vertices();
@@ -154,6 +157,25 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   const Eigen::MatrixXi& F = source.F;
   const int nf = source.num_faces();
   const Eigen::MatrixXd cot = cotangent_angles(Vs, F);
+
+  // An image triangle below kCollapsedArea of its (scaled) source triangle's area counts as
+  // collapsed: projections onto a target corner can put two corners on one point.
+  Eigen::VectorXd min_area2(nf);
+  for (int f = 0; f < nf; ++f) {
+    const Eigen::Vector3d p0 = Vs.row(F(f, 0)), p1 = Vs.row(F(f, 1)), p2 = Vs.row(F(f, 2));
+    min_area2(f) = std::pow(kCollapsedArea * (p1 - p0).cross(p2 - p0).norm(), 2);
+  }
+  std::vector<char> bad(static_cast<size_t>(nf), 0);
+  for_chunks(nf, options.threads, [&](int b, int e) {
+    for (int f = b; f < e; ++f)
+      bad[static_cast<size_t>(f)] = bad_face(F, f, images, min_area2, tree, target_normals) ? 1 : 0;
+  });
+  for (char b : bad) stats.bad_before += b;
+  if (stats.bad_before > options.max_bad_fraction * nf) {
+    stats.skipped = true;
+    stats.bad_after = stats.bad_before;
+    return stats;
+  }
 
   // System matrix: the (positive semi-definite) cotangent Laplacian plus the surface pull. With
   // an anisotropic pull (normal_weight) the system changes with the images' normals; it is
@@ -231,20 +253,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
 
   stats.energy_before = local_step(y);
   const VertexFaces adjacency(F, n);
-  // An image triangle below kCollapsedArea of its (scaled) source triangle's area counts as
-  // collapsed: projections onto a target corner can put two corners on one point.
-  Eigen::VectorXd min_area2(nf);
-  for (int f = 0; f < nf; ++f) {
-    const Eigen::Vector3d p0 = Vs.row(F(f, 0)), p1 = Vs.row(F(f, 1)), p2 = Vs.row(F(f, 2));
-    min_area2(f) = std::pow(kCollapsedArea * (p1 - p0).cross(p2 - p0).norm(), 2);
-  }
   const TargetNeighbourhood nb(target);
-  std::vector<char> bad(static_cast<size_t>(nf), 0);
-  for_chunks(nf, options.threads, [&](int b, int e) {
-    for (int f = b; f < e; ++f)
-      bad[static_cast<size_t>(f)] = bad_face(F, f, images, min_area2, tree, target_normals) ? 1 : 0;
-  });
-  for (char b : bad) stats.bad_before += b;
   Eigen::MatrixXd rhs(n, 3);
   for (int it = 0; it < options.iterations; ++it) {
     rhs.setZero();

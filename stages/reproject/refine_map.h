@@ -55,6 +55,10 @@ struct RefineOptions {
   //   0.03 + normal 1, 15 iterations, cg 3:       0.0264 / 0.0105 / 0.0043 / 0.0306 (default)
   //   0.03 + normal 3, 10 iterations, cg 5:       0.0266 / 0.0109 / 0.0047 / 0.0303
   // The default costs about 1 s on the 19k-vertex horse (isotropic 10 iterations: 0.6 s).
+  /// The refinement assumes a nearly fold-free map: with more than this fraction of the image
+  /// triangles flipped or collapsed it is skipped (tosca david0->david1 has 2.2 % left after
+  /// the untangling; refining it took 12 s and lowered its ARAP energy by 0.5 %).
+  double max_bad_fraction = 0.01;
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
   int threads = 0;  ///< 0: all cores (the result does not depend on it)
@@ -70,6 +74,7 @@ struct RefineStats {
   int reverted = 0;        ///< moves undone because they flipped a triangle (over all iterations)
   int bad_before = 0;      ///< flipped or zero-area image triangles of the input
   int bad_after = 0;       ///< ... of the output (never more than bad_before)
+  bool skipped = false;    ///< not run: more than max_bad_fraction were bad (energies left 0)
 };
 
 /// source: the source mesh; target: the target mesh and tree its AABB tree; images: one point

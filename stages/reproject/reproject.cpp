@@ -34,7 +34,7 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   // measured never so far).
   r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps);
   r.refine = refine_map(refine, source, target, tree, normals, cps);
-  if (r.refine.iterations > 0 && options.untangle.max_rounds > 0) {
+  if (r.refine.iterations > 0 && !r.refine.skipped && options.untangle.max_rounds > 0) {
     std::vector<Eigen::Vector3d> p(cps.size());
     std::vector<int> f(cps.size());
     for (size_t i = 0; i < cps.size(); ++i) {
