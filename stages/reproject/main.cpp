@@ -74,8 +74,10 @@ int main(int argc, char** argv) {
                   "clusters with more free vertices are left to the rounds");
   stage.add_param("--refine-iterations", opt.refine.iterations,
                   "as-rigid-as-possible relaxation on the target: iterations (0: off)");
-  stage.add_param("--refine-surface-weight", opt.refine.surface_weight,
-                  "... weight of the pull toward the surface");
+  stage.add_param(
+      "--refine-surface-weight", opt.refine.surface_weight,
+      "... weight of the pull toward the current images along the surface (in every direction "
+      "with --refine-normal-weight 0)");
   stage.add_param("--refine-normal-weight", opt.refine.normal_weight,
                   "... if > 0: weight of the pull across the surface (the other only along it)");
   stage.add_param("--refine-cg-iterations", opt.refine.cg_iterations,
