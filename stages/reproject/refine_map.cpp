@@ -108,16 +108,19 @@ ClosestPoint closest_point_near(const AabbTree& tree, const TargetNeighbourhood&
 /// evaluation's test, the normal of the target face closest to the centroid. (The corners'
 /// faces do not settle it: where an image triangle's chord crosses a thin part its centroid is
 /// nearer the other side; on horse0->horse5 a test of the corners alone missed 13-36 flips.)
+/// `hint`: the face found for this triangle last time (-1: none), updated; it only speeds up
+/// the search (the tree's answer does not depend on it).
 bool bad_face(const Eigen::MatrixXi& F, int f, const std::vector<ClosestPoint>& img,
               const Eigen::VectorXd& min_area2, const AabbTree& tree,
-              const Eigen::MatrixXd& normals) {
+              const Eigen::MatrixXd& normals, int& hint) {
   const ClosestPoint& a = img[static_cast<size_t>(F(f, 0))];
   const ClosestPoint& b = img[static_cast<size_t>(F(f, 1))];
   const ClosestPoint& c = img[static_cast<size_t>(F(f, 2))];
   const Eigen::Vector3d nrm = (b.point - a.point).cross(c.point - a.point);
   if (!(nrm.squaredNorm() > min_area2(f))) return true;
   const Eigen::Vector3d centroid = (a.point + b.point + c.point) / 3.0;
-  const ClosestPoint at = tree.closest_point(centroid, a.face);
+  const ClosestPoint at = tree.closest_point(centroid, hint >= 0 ? hint : a.face);
+  hint = at.face;
   return nrm.dot(normals.row(at.face).transpose()) < 0.0;
 }
 
@@ -166,9 +169,12 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     min_area2(f) = std::pow(kCollapsedArea * (p1 - p0).cross(p2 - p0).norm(), 2);
   }
   std::vector<char> bad(static_cast<size_t>(nf), 0);
+  std::vector<int> hint(static_cast<size_t>(nf), -1);
   for_chunks(nf, options.threads, [&](int b, int e) {
     for (int f = b; f < e; ++f)
-      bad[static_cast<size_t>(f)] = bad_face(F, f, images, min_area2, tree, target_normals) ? 1 : 0;
+      bad[static_cast<size_t>(f)] =
+          bad_face(F, f, images, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
+                                                                                                : 0;
   });
   for (char b : bad) stats.bad_before += b;
   if (stats.bad_before > options.max_bad_fraction * nf) {
@@ -322,7 +328,9 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     std::vector<char> now(static_cast<size_t>(nf), 0);
     for_chunks(nf, options.threads, [&](int b, int e) {
       for (int f = b; f < e; ++f)
-        now[static_cast<size_t>(f)] = bad_face(F, f, cand, min_area2, tree, target_normals) ? 1 : 0;
+        now[static_cast<size_t>(f)] =
+            bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
+                                                                                                : 0;
     });
     std::vector<int> check;
     for (int f = 0; f < nf; ++f)
@@ -346,10 +354,16 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       std::sort(faces.begin(), faces.end());
       faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
       check.clear();
-      for (int f : faces) {
-        now[static_cast<size_t>(f)] = bad_face(F, f, cand, min_area2, tree, target_normals) ? 1 : 0;
+      for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e) {
+        for (int k = b; k < e; ++k) {
+          const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
+          now[f] = bad_face(F, static_cast<int>(f), cand, min_area2, tree, target_normals, hint[f])
+                       ? 1
+                       : 0;
+        }
+      });
+      for (int f : faces)
         if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
-      }
       if (reverted.empty()) break;  // only faces whose corners all kept their images: bad before
     }
     images.swap(cand);
