@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
+#include <utility>
 
 #include "common/aabb_tree.h"
 #include "common/errors.h"
@@ -54,6 +56,23 @@ Eigen::MatrixXd slid(const Mesh& m, double amount, double width = 0.3) {
 
 RefineOptions on() { return RefineOptions(); }
 
+double mean_edge_length(const Mesh& m) {
+  double edge = 0;
+  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
+  return edge / m.num_faces();
+}
+
+// The capsule, its tree, face normals and mean edge, and the map of a slide of 2 mean edges
+// over a bump 10 edges wide (the kind of error the stitched maps have at part boundaries); bind
+// with a structured binding.
+struct SlidCapsule {
+  Mesh m = make_capsule().mesh;
+  AabbTree tree{m};
+  Eigen::MatrixXd n = face_unit_normals(m);
+  double edge = mean_edge_length(m);
+  std::vector<ClosestPoint> img = images_of(slid(m, 2.0 * edge, 5.0 * edge), tree);
+};
+
 }  // namespace
 
 TEST(RefineMap, CapsuleRunsAlongX) {
@@ -88,15 +107,8 @@ TEST(RefineMap, ScaledCopyIsLeftAlone) {
 }
 
 TEST(RefineMap, SpreadsAPlantedSlideWithoutFlips) {
-  const Mesh m = make_capsule().mesh;
-  const AabbTree tree(m);
-  const Eigen::MatrixXd n = face_unit_normals(m);
-  double edge = 0;
-  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
-  edge /= m.num_faces();
-  // A slide of 2 mean edges over a bump 10 edges wide: the kind of error the stitched maps
-  // have at part boundaries.
-  std::vector<ClosestPoint> img = images_of(slid(m, 2.0 * edge, 5.0 * edge), tree);
+  SlidCapsule fixture;
+  auto& [m, tree, n, edge, img] = fixture;
   ASSERT_EQ(flips_of(m, img, tree, n), 0) << "the slid map should still be fold-free";
   const double mean_before = mean_error(m.V, img), max_before = max_error(m.V, img);
   ASSERT_GT(max_before, 1.9 * edge) << "the planted slide should be a real error";
@@ -119,13 +131,8 @@ TEST(RefineMap, IsotropicPullRelaxesThePeak) {
   // normal_weight 0: one pre-factored direct solve per iteration, the pull holding the images
   // in every direction, so the spread slide stays (measured peak 2.0 -> 0.54 edges at weight
   // 0.3, mean 0.220 -> 0.219).
-  const Mesh m = make_capsule().mesh;
-  const AabbTree tree(m);
-  const Eigen::MatrixXd n = face_unit_normals(m);
-  double edge = 0;
-  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
-  edge /= m.num_faces();
-  std::vector<ClosestPoint> img = images_of(slid(m, 2.0 * edge, 5.0 * edge), tree);
+  SlidCapsule fixture;
+  auto& [m, tree, n, edge, img] = fixture;
   const double mean_before = mean_error(m.V, img), max_before = max_error(m.V, img);
   RefineOptions iso;
   iso.iterations = 10;
@@ -192,24 +199,19 @@ TEST(RefineMap, DisabledAndBadOptions) {
   const RefineStats st = refine_map(off, m, m, tree, n, img);
   EXPECT_EQ(st.iterations, 0) << "iterations = 0 must disable the refinement";
   EXPECT_EQ(img[7].point, copy[7].point) << "a disabled refinement changed the map";
-  RefineOptions bad = on();
-  bad.surface_weight = 0;
-  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "surface_weight 0 accepted";
-  bad = on();
-  bad.max_step = -1;
-  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "max_step < 0 accepted";
-  bad = on();
-  bad.normal_weight = -1;
-  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "normal_weight < 0 accepted";
-  bad = on();
-  bad.cg_iterations = 0;
-  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "cg_iterations 0 accepted";
-  bad = on();
-  bad.max_bad_fraction = -0.5;
-  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "max_bad_fraction < 0 accepted";
-  bad = on();
-  bad.iterations = -2;
-  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "iterations < 0 accepted";
+  // Each out-of-range option, with what the refusal is about.
+  const std::vector<std::pair<std::function<void(RefineOptions&)>, const char*>> bad_options = {
+      {[](RefineOptions& o) { o.surface_weight = 0; }, "surface_weight 0"},
+      {[](RefineOptions& o) { o.max_step = -1; }, "max_step < 0"},
+      {[](RefineOptions& o) { o.normal_weight = -1; }, "normal_weight < 0"},
+      {[](RefineOptions& o) { o.cg_iterations = 0; }, "cg_iterations 0"},
+      {[](RefineOptions& o) { o.max_bad_fraction = -0.5; }, "max_bad_fraction < 0"},
+      {[](RefineOptions& o) { o.iterations = -2; }, "iterations < 0"}};
+  for (const auto& [set, what] : bad_options) {
+    RefineOptions bad = on();
+    set(bad);
+    EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << what << " accepted";
+  }
   std::vector<ClosestPoint> short_images(3);
   EXPECT_THROW(refine_map(on(), m, m, tree, n, short_images), AlgorithmError)
       << "an image count that does not match the source must be refused";
