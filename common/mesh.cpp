@@ -14,8 +14,9 @@ TriMesh to_openmesh(const Mesh& mesh) {
     vh[static_cast<size_t>(i)] =
         tm.add_vertex(TriMesh::Point(mesh.V(i, 0), mesh.V(i, 1), mesh.V(i, 2)));
   for (int f = 0; f < mesh.F.rows(); ++f) {
-    auto fh = tm.add_face(vh[static_cast<size_t>(mesh.F(f, 0))], vh[static_cast<size_t>(mesh.F(f, 1))],
-                          vh[static_cast<size_t>(mesh.F(f, 2))]);
+    auto fh =
+        tm.add_face(vh[static_cast<size_t>(mesh.F(f, 0))], vh[static_cast<size_t>(mesh.F(f, 1))],
+                    vh[static_cast<size_t>(mesh.F(f, 2))]);
     if (!fh.is_valid() || fh.idx() != f)
       throw AlgorithmError("to_openmesh: face " + std::to_string(f) +
                            " could not be added (non-manifold or inconsistently oriented)");
@@ -45,6 +46,13 @@ double surface_area(const Mesh& m) {
     a += 0.5 * (p1 - p0).cross(p2 - p0).norm();
   }
   return a;
+}
+
+double mean_edge_length(const Mesh& m) {
+  double sum = 0;
+  for (int f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) sum += (m.V.row(m.F(f, k)) - m.V.row(m.F(f, (k + 1) % 3))).norm();
+  return m.num_faces() > 0 ? sum / (3.0 * m.num_faces()) : 0.0;
 }
 
 double bbox_diagonal(const Mesh& m) {

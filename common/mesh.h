@@ -1,8 +1,8 @@
 // Mesh types shared by all stages.
 #pragma once
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <Eigen/Dense>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <vector>
 
 namespace xparam {
@@ -31,6 +31,8 @@ Mesh from_openmesh(const TriMesh& mesh);
 
 /// Total surface area.
 double surface_area(const Mesh& mesh);
+/// Mean length of the face edges (each interior edge counted once per face; 0 without faces).
+double mean_edge_length(const Mesh& mesh);
 /// Axis-aligned bounding-box diagonal length.
 double bbox_diagonal(const Mesh& mesh);
 /// Signed enclosed volume (positive for outward-oriented closed meshes).

@@ -136,11 +136,7 @@ class ChartUntangler {
     normalize_rows(w_);
     budget_ = static_cast<long long>(options.work_budget) *
               std::max(source.num_vertices(), target.num_vertices());
-    for (int f = 0; f < target.num_faces(); ++f)
-      for (int k = 0; k < 3; ++k)
-        target_edge_ +=
-            (target.V.row(target.F(f, k)) - target.V.row(target.F(f, (k + 1) % 3))).norm();
-    target_edge_ = target.num_faces() > 0 ? target_edge_ / (3.0 * target.num_faces()) : 0.0;
+    target_edge_ = mean_edge_length(target);
     flags_.resize(static_cast<size_t>(source.num_faces()));
     for (int f = 0; f < source.num_faces(); ++f) flags_[static_cast<size_t>(f)] = bad(f);
   }

@@ -227,11 +227,7 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
   normalize_rows(w);
   const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
   long long queries = 0;
-  double target_edge = 0;
-  for (int f = 0; f < target.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k)
-      target_edge += (target.V.row(target.F(f, k)) - target.V.row(target.F(f, (k + 1) % 3))).norm();
-  target_edge = target.num_faces() > 0 ? target_edge / (3.0 * target.num_faces()) : 1.0;
+  double target_edge = mean_edge_length(target);
   if (!(target_edge > 0)) target_edge = 1.0;
   const long long budget =
       std::max(static_cast<long long>(options.query_budget) * std::max(nv, target.num_vertices()),

@@ -56,12 +56,6 @@ Eigen::MatrixXd slid(const Mesh& m, double amount, double width = 0.3) {
 
 RefineOptions on() { return RefineOptions(); }
 
-double mean_edge_length(const Mesh& m) {
-  double edge = 0;
-  for (int f = 0; f < m.num_faces(); ++f) edge += (m.V.row(m.F(f, 0)) - m.V.row(m.F(f, 1))).norm();
-  return edge / m.num_faces();
-}
-
 // The capsule, its tree, face normals and mean edge, and the map of a slide of 2 mean edges
 // over a bump 10 edges wide (the kind of error the stitched maps have at part boundaries); bind
 // with a structured binding.

@@ -182,13 +182,6 @@ Problem make_problem(const Mesh& source, const Mesh& target_rest, const ShapeTra
   return p;
 }
 
-double mean_edge_length(const Mesh& m) {
-  double s = 0;
-  for (int f = 0; f < m.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k) s += (m.V.row(m.F(f, k)) - m.V.row(m.F(f, (k + 1) % 3))).norm();
-  return s / (3.0 * m.num_faces());
-}
-
 // Mean and max distance between the image of every real source vertex and its true image.
 std::pair<double, double> image_error(const Problem& p, const PartMap& pm) {
   double s = 0, mx = 0;

@@ -28,13 +28,6 @@ void for_chunks(int n, int threads, const std::function<void(int, int)>& work) {
   parallel_for(chunks, threads, [&](int c) { work(c * chunk, std::min(n, (c + 1) * chunk)); });
 }
 
-double mean_edge_length(const Mesh& m) {
-  double sum = 0;
-  for (int f = 0; f < m.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k) sum += (m.V.row(m.F(f, k)) - m.V.row(m.F(f, (k + 1) % 3))).norm();
-  return m.num_faces() > 0 ? sum / (3.0 * m.num_faces()) : 0.0;
-}
-
 /// An orthonormal frame of the plane of (p0, p1, p2): columns e1 (along p1 - p0), e2, normal.
 /// False for a degenerate triangle.
 bool plane_frame(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,

@@ -201,13 +201,6 @@ std::vector<int> piece_nodes(const SkeletonPieces& p, int piece, const std::vect
   return out;
 }
 
-double mean_edge_length(const Mesh& m) {
-  double sum = 0;
-  for (int f = 0; f < m.num_faces(); ++f)
-    for (int k = 0; k < 3; ++k) sum += (m.V.row(m.F(f, k)) - m.V.row(m.F(f, (k + 1) % 3))).norm();
-  return m.num_faces() > 0 ? sum / (3.0 * m.num_faces()) : 0.0;
-}
-
 // The loop of `r` that belongs to cut c, or -1.
 int loop_of_cut(const PartRegion& r, int c) {
   for (size_t i = 0; i < r.loop_cut.size(); ++i)
