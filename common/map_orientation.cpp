@@ -1,5 +1,7 @@
 #include "common/map_orientation.h"
 
+#include <algorithm>
+
 namespace xparam {
 
 Eigen::MatrixXd face_unit_normals(const Mesh& mesh) {
@@ -38,6 +40,21 @@ std::vector<char> flipped_image_faces(const Eigen::MatrixXi& source_faces,
         image_triangle_flipped(tree, target_normals, image[a], image[b], image[c], image_face[a]);
   }
   return out;
+}
+
+int count_flipped_images(const Eigen::MatrixXi& source_faces,
+                         const std::vector<ClosestPoint>& images, const AabbTree& tree,
+                         const Eigen::MatrixXd& target_normals, std::vector<char>* flags) {
+  std::vector<Eigen::Vector3d> p(images.size());
+  std::vector<int> f(images.size());
+  for (size_t i = 0; i < images.size(); ++i) {
+    p[i] = images[i].point;
+    f[i] = images[i].face;
+  }
+  std::vector<char> fl = flipped_image_faces(source_faces, p, f, tree, target_normals);
+  const int count = static_cast<int>(std::count(fl.begin(), fl.end(), 1));
+  if (flags) flags->swap(fl);
+  return count;
 }
 
 }  // namespace xparam

@@ -30,4 +30,11 @@ std::vector<char> flipped_image_faces(const Eigen::MatrixXi& source_faces,
                                       const std::vector<int>& image_face, const AabbTree& tree,
                                       const Eigen::MatrixXd& target_normals);
 
+/// The number of flipped image triangles (flipped_image_faces) of the map of the source faces
+/// `source_faces` to `images` (one closest point on the target per source vertex); `flags`, if
+/// given, receives the per-face flags.
+int count_flipped_images(const Eigen::MatrixXi& source_faces,
+                         const std::vector<ClosestPoint>& images, const AabbTree& tree,
+                         const Eigen::MatrixXd& target_normals, std::vector<char>* flags = nullptr);
+
 }  // namespace xparam

@@ -14,18 +14,6 @@
 namespace xparam {
 namespace {
 
-int count_flips(const Mesh& source, const std::vector<ClosestPoint>& images, const AabbTree& tree,
-                const Eigen::MatrixXd& normals, std::vector<char>* flags) {
-  std::vector<Eigen::Vector3d> p(images.size());
-  std::vector<int> f(images.size());
-  for (size_t i = 0; i < images.size(); ++i) {
-    p[i] = images[i].point;
-    f[i] = images[i].face;
-  }
-  *flags = flipped_image_faces(source.F, p, f, tree, normals);
-  return static_cast<int>(std::count(flags->begin(), flags->end(), 1));
-}
-
 // Flipped or zero-area image triangles among the faces around source vertex v when v's image
 // is at p.
 // Counting stops at `limit`.
@@ -190,14 +178,14 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
         "repeat_max_fraction >= 0)");
   UntangleStats st;
   std::vector<char> flags;
-  st.flipped_before = count_flips(source, images, tree, target_normals, &flags);
+  st.flipped_before = count_flipped_images(source.F, images, tree, target_normals, &flags);
   st.flipped_after = st.flipped_before;
   if (st.flipped_before == 0) return st;
   const std::vector<ClosestPoint> input = images;
   // Charts first (they unfold whole tangles at once), the rounds on what they leave, then the
   // charts again on what the rounds leave.
   st.chart = untangle_in_charts(options.chart, source, target, tree, target_normals, images);
-  int flips = count_flips(source, images, tree, target_normals, &flags);
+  int flips = count_flipped_images(source.F, images, tree, target_normals, &flags);
   auto finish = [&] {
     if (st.chart.flipped_after > 0 && flips > 0) {
       const ChartUntangleStats again =
@@ -214,7 +202,7 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
       st.chart.work += again.work;
       st.chart.budget_exhausted = st.chart.budget_exhausted || again.budget_exhausted;
     }
-    st.flipped_after = count_flips(source, images, tree, target_normals, &flags);
+    st.flipped_after = count_flipped_images(source.F, images, tree, target_normals, &flags);
     for (int v = 0; v < nv; ++v)
       if (images[static_cast<size_t>(v)].face != input[static_cast<size_t>(v)].face ||
           images[static_cast<size_t>(v)].point != input[static_cast<size_t>(v)].point)

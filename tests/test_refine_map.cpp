@@ -13,10 +13,8 @@
 #include "common/map_orientation.h"
 #include "common/synthetic_shapes.h"
 #include "stages/reproject/refine_map.h"
-#include "test_support.h"
 
 using namespace xparam;
-using xparam::testing::flips_of;
 
 namespace {
 
@@ -103,7 +101,7 @@ TEST(RefineMap, ScaledCopyIsLeftAlone) {
 TEST(RefineMap, SpreadsAPlantedSlideWithoutFlips) {
   SlidCapsule fixture;
   auto& [m, tree, n, edge, img] = fixture;
-  ASSERT_EQ(flips_of(m, img, tree, n), 0) << "the slid map should still be fold-free";
+  ASSERT_EQ(count_flipped_images(m.F, img, tree, n), 0) << "the slid map should still be fold-free";
   const double mean_before = mean_error(m.V, img), max_before = max_error(m.V, img);
   ASSERT_GT(max_before, 1.9 * edge) << "the planted slide should be a real error";
   const RefineStats st = refine_map(RefineOptions(), m, m, tree, n, img);
@@ -117,7 +115,7 @@ TEST(RefineMap, SpreadsAPlantedSlideWithoutFlips) {
   EXPECT_LT(mean_error(m.V, img), 0.75 * mean_before)
       << "the refinement should undo part of the slide (" << mean_before / edge << " -> "
       << mean_error(m.V, img) / edge << " edges)";
-  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the refinement flipped triangles";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), 0) << "the refinement flipped triangles";
   EXPECT_LE(st.bad_after, st.bad_before) << "the refinement may never add flipped triangles";
 }
 
@@ -136,7 +134,7 @@ TEST(RefineMap, IsotropicPullRelaxesThePeak) {
   EXPECT_LT(st.energy_after, 0.1 * st.energy_before) << "the ARAP energy should drop tenfold";
   EXPECT_LT(max_error(m.V, img), 0.35 * max_before) << "the bump's peak should relax";
   EXPECT_LT(mean_error(m.V, img), 1.1 * mean_before) << "the refinement moved images away";
-  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the refinement flipped triangles";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), 0) << "the refinement flipped triangles";
 }
 
 TEST(RefineMap, SkipsMapsWithManyFlips) {
@@ -149,7 +147,7 @@ TEST(RefineMap, SkipsMapsWithManyFlips) {
   img[static_cast<size_t>(v)] =
       tree.closest_point(img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
                          img[static_cast<size_t>(v)].point);
-  ASSERT_GT(flips_of(m, img, tree, n), 0) << "the planted fold should flip triangles";
+  ASSERT_GT(count_flipped_images(m.F, img, tree, n), 0) << "the planted fold should flip triangles";
   const std::vector<ClosestPoint> copy = img;
   RefineOptions strict;
   strict.max_bad_fraction = 0;

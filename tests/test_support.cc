@@ -5,29 +5,15 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <map>
+#include <random>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <random>
 #include <vector>
 
-#include "common/map_orientation.h"
-
 namespace xparam::testing {
-
-int flips_of(const Mesh& m, const std::vector<ClosestPoint>& images, const AabbTree& tree,
-             const Eigen::MatrixXd& normals) {
-  std::vector<Eigen::Vector3d> p;
-  std::vector<int> f;
-  for (const auto& c : images) {
-    p.push_back(c.point);
-    f.push_back(c.face);
-  }
-  const std::vector<char> fl = flipped_image_faces(m.F, p, f, tree, normals);
-  return static_cast<int>(std::count(fl.begin(), fl.end(), 1));
-}
 namespace fs = std::filesystem;
 
 namespace {
@@ -54,8 +40,7 @@ std::string temp_dir(const std::string& tag) {
   return d;
 }
 
-std::string write_text(const std::string& dir, const std::string& name,
-                       const std::string& content) {
+std::string write_text(const std::string& dir, const std::string& name, const std::string& content) {
   std::string path = (fs::path(dir) / name).string();
   std::ofstream out(path, std::ios::binary);
   out << content;
@@ -145,6 +130,7 @@ Mesh icosphere(int level, double radius, double bumps, uint64_t seed) {
   for (size_t i = 0; i < f.size(); ++i) m.F.row(static_cast<int>(i)) << f[i][0], f[i][1], f[i][2];
   return m;
 }
+
 
 // Boundary loops of a face subset, each in the order of the part's boundary half-edges (part
 // on the left), starting at its smallest vertex; loops ordered by that vertex.

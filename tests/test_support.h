@@ -5,16 +5,10 @@
 #include <string>
 #include <vector>
 
-#include "common/aabb_tree.h"
 #include "common/mesh.h"
 #include "common/parts.h"
 
 namespace xparam::testing {
-
-/// Flipped image triangles (map_orientation.h's test) of the map of m's vertices to `images` on
-/// the target with AABB tree `tree` and face normals `normals`.
-int flips_of(const Mesh& m, const std::vector<ClosestPoint>& images, const AabbTree& tree,
-             const Eigen::MatrixXd& normals);
 
 /// A fresh empty folder under the system temp dir, removed at exit.
 std::string temp_dir(const std::string& tag);
@@ -22,8 +16,7 @@ std::string temp_dir(const std::string& tag);
 std::string write_text(const std::string& dir, const std::string& name, const std::string& content);
 /// examples/data/<name> if it exists (run scripts/fetch-examples.sh), else "".
 std::string example_mesh(const std::string& name);
-/// ../shared/data/<rel> next to the repository (or $XPARAM_SHARED_DATA/<rel>) if it exists, else
-/// "".
+/// ../shared/data/<rel> next to the repository (or $XPARAM_SHARED_DATA/<rel>) if it exists, else "".
 std::string shared_data(const std::string& rel);
 /// Path of an executable built from stages/ (bin/xparam-<stage>).
 std::string stage_binary(const std::string& stage);

@@ -10,10 +10,8 @@
 #include "common/synthetic_shapes.h"
 #include "common/untangle_in_charts.h"
 #include "common/untangle_map.h"
-#include "test_support.h"
 
 using namespace xparam;
-using xparam::testing::flips_of;
 
 namespace {
 
@@ -109,12 +107,13 @@ TEST(UntangleMap, RemovesPlantedFolds) {
     img[static_cast<size_t>(v)] = tree.closest_point(q);
     planted.push_back(v);
   }
-  const int before = flips_of(m, img, tree, n);
+  const int before = count_flipped_images(m.F, img, tree, n);
   ASSERT_GT(before, 0) << "the planted folds should flip triangles";
   UntangleStats st = untangle_map(UntangleOptions(), m, m, tree, n, img);
   EXPECT_EQ(st.flipped_before, before) << "the stats should count the input's flips";
   EXPECT_EQ(st.flipped_after, 0) << "every planted fold should be removed";
-  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the returned map still has flipped triangles";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), 0)
+      << "the returned map still has flipped triangles";
   // Far from the folds the map is still the identity, and near them it is close to it.
   double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm(), worst = 0;
   for (int v = 0; v < m.num_vertices(); ++v)
@@ -147,7 +146,8 @@ TEST(UntangleMap, RepeatedPassesNeverAddFlips) {
   const UntangleStats sb = untangle_map(three, m, m, tree, n, b);
   EXPECT_GT(sb.passes, 1) << "flips were left, so a second pass should run";
   EXPECT_LE(sb.flipped_after, sa.flipped_after) << "a repeated pass must never add flips";
-  EXPECT_EQ(sb.flipped_after, flips_of(m, b, tree, n)) << "the count must describe the map";
+  EXPECT_EQ(sb.flipped_after, count_flipped_images(m.F, b, tree, n))
+      << "the count must describe the map";
   UntangleOptions capped = three;
   capped.repeat_max_fraction = 0.0;
   std::vector<ClosestPoint> c = img;
@@ -187,7 +187,7 @@ TEST(ChartUntangle, UnfoldsAMirroredPatchInAChart) {
   Eigen::Vector3d pc;
   const int patch = mirror_patch(m, tree, n, img, &pc, &edge, &r);
   ASSERT_GE(patch, 10) << "the mirrored patch should hold a few rings of vertices";
-  const int before = flips_of(m, img, tree, n);
+  const int before = count_flipped_images(m.F, img, tree, n);
   ASSERT_GT(before, 10) << "mirroring a patch should flip its triangles";
   // A mirror moves images by up to 2 r = 6 edges: beyond the default max_move, which must then
   // refuse the repair and leave the map as it is.
@@ -200,7 +200,7 @@ TEST(ChartUntangle, UnfoldsAMirroredPatchInAChart) {
   ChartUntangleOptions opt;
   opt.max_move = 10.0;
   ChartUntangleStats st = untangle_in_charts(opt, m, m, tree, n, img);
-  EXPECT_EQ(flips_of(m, img, tree, n), 0) << "the chart step left flipped triangles";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), 0) << "the chart step left flipped triangles";
   EXPECT_EQ(st.flipped_after, 0) << "the chart step's own count disagrees";
   EXPECT_GE(st.accepted, 1) << "at least one chart should have been kept";
   EXPECT_EQ(st.skipped_not_disk, 0) << "a patch on a capsule has a disk-shaped chart";

@@ -35,14 +35,7 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps);
   r.refine = refine_map(refine, source, target, tree, normals, cps);
   if (r.refine.iterations > 0 && !r.refine.skipped && options.untangle.max_rounds > 0) {
-    std::vector<Eigen::Vector3d> p(cps.size());
-    std::vector<int> f(cps.size());
-    for (size_t i = 0; i < cps.size(); ++i) {
-      p[i] = cps[i].point;
-      f[i] = cps[i].face;
-    }
-    const std::vector<char> flipped = flipped_image_faces(source.F, p, f, tree, normals);
-    const int now = static_cast<int>(std::count(flipped.begin(), flipped.end(), 1));
+    const int now = count_flipped_images(source.F, cps, tree, normals);
     r.refine_flipped_exact = now;
     if (now > r.untangle.flipped_after) {
       const UntangleStats again =
