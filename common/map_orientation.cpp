@@ -18,10 +18,11 @@ Eigen::MatrixXd face_unit_normals(const Mesh& mesh) {
 
 bool image_triangle_flipped(const AabbTree& tree, const Eigen::MatrixXd& target_normals,
                             const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
-                            const Eigen::Vector3d& p2, int hint_face) {
+                            const Eigen::Vector3d& p2, int hint_face, int* centroid_face) {
   const Eigen::Vector3d n = (p1 - p0).cross(p2 - p0);
   const Eigen::Vector3d c = (p0 + p1 + p2) / 3.0;
   const ClosestPoint cp = hint_face >= 0 ? tree.closest_point(c, hint_face) : tree.closest_point(c);
+  if (centroid_face) *centroid_face = cp.face;
   if (cp.face < 0) return false;
   return n.dot(target_normals.row(cp.face).transpose()) < 0.0;
 }

@@ -17,10 +17,11 @@ Eigen::MatrixXd face_unit_normals(const Mesh& mesh);
 /// the normal of the target face closest to its centroid (`hint_face` seeds that query; -1 for
 /// none). The centroid's face, not the corners' faces, is the reference: in creases the corners'
 /// faces disagree with a correctly oriented image triangle. target_normals: #F(target) by 3 from
-/// face_unit_normals.
+/// face_unit_normals. centroid_face, if given, receives that face (a good hint for the next test
+/// of the triangle; the answer does not depend on the hint).
 bool image_triangle_flipped(const AabbTree& tree, const Eigen::MatrixXd& target_normals,
                             const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
-                            const Eigen::Vector3d& p2, int hint_face);
+                            const Eigen::Vector3d& p2, int hint_face, int* centroid_face = nullptr);
 
 /// Flags (one per source face, 1 = flipped) of the image of `source` under the vertex images
 /// `image` (#Vs by 3, points on the target surface) with their target faces `image_face` (#Vs).

@@ -9,6 +9,7 @@
 
 #include "common/cotangent_laplacian.h"
 #include "common/errors.h"
+#include "common/map_orientation.h"
 #include "common/parallel_for.h"
 #include "common/vertex_faces.h"
 
@@ -96,10 +97,9 @@ ClosestPoint closest_point_near(const AabbTree& tree, const TargetNeighbourhood&
   return best;
 }
 
-/// True if the image of face f is flipped against the target or collapsed (twice its area, squared,
-/// at most min_area2(f)): the
-/// evaluation's test, the normal of the target face closest to the centroid. (The corners'
-/// faces do not settle it: where an image triangle's chord crosses a thin part its centroid is
+/// True if the image of face f is collapsed (twice its area, squared, at most min_area2(f)) or
+/// flipped by the evaluation's test (image_triangle_flipped). (The corners' faces do not
+/// settle it: where an image triangle's chord crosses a thin part its centroid is
 /// nearer the other side; on horse0->horse5 a test of the corners alone missed 13-36 flips.)
 /// `hint`: the face found for this triangle last time (-1: none), updated; it only speeds up
 /// the search (the tree's answer does not depend on it).
@@ -109,12 +109,9 @@ bool bad_face(const Eigen::MatrixXi& F, int f, const std::vector<ClosestPoint>& 
   const ClosestPoint& a = img[static_cast<size_t>(F(f, 0))];
   const ClosestPoint& b = img[static_cast<size_t>(F(f, 1))];
   const ClosestPoint& c = img[static_cast<size_t>(F(f, 2))];
-  const Eigen::Vector3d nrm = (b.point - a.point).cross(c.point - a.point);
-  if (!(nrm.squaredNorm() > min_area2(f))) return true;
-  const Eigen::Vector3d centroid = (a.point + b.point + c.point) / 3.0;
-  const ClosestPoint at = tree.closest_point(centroid, hint >= 0 ? hint : a.face);
-  hint = at.face;
-  return nrm.dot(normals.row(at.face).transpose()) < 0.0;
+  if (!((b.point - a.point).cross(c.point - a.point).squaredNorm() > min_area2(f))) return true;
+  return image_triangle_flipped(tree, normals, a.point, b.point, c.point, hint >= 0 ? hint : a.face,
+                                &hint);
 }
 
 }  // namespace
