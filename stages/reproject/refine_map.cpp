@@ -20,13 +20,16 @@ namespace {
 /// See min_area2 in refine_map.
 constexpr double kCollapsedArea = 1e-4;
 
-/// Chunks of [0, n) for parallel_for: fixed boundaries, so the result does not depend on the
-/// thread count.
-void for_chunks(int n, int threads, const std::function<void(int, int)>& work) {
+/// Work items per chunk of for_chunks.
+constexpr int kChunk = 2048;
+int chunk_count(int n) { return (n + kChunk - 1) / kChunk; }
+
+/// work(begin, end, chunk) over the chunks of [0, n) for parallel_for: fixed boundaries, so the
+/// result does not depend on the thread count (threads <= 0: all cores).
+void for_chunks(int n, int threads, const std::function<void(int, int, int)>& work) {
   if (threads <= 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int chunk = 2048;
-  const int chunks = (n + chunk - 1) / chunk;
-  parallel_for(chunks, threads, [&](int c) { work(c * chunk, std::min(n, (c + 1) * chunk)); });
+  parallel_for(chunk_count(n), threads,
+               [&](int c) { work(c * kChunk, std::min(n, (c + 1) * kChunk), c); });
 }
 
 /// An orthonormal frame of the plane of (p0, p1, p2): columns e1 (along p1 - p0), e2, normal.
@@ -160,7 +163,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   }
   std::vector<char> bad(static_cast<size_t>(nf), 0);
   std::vector<int> hint(static_cast<size_t>(nf), -1);
-  for_chunks(nf, options.threads, [&](int b, int e) {
+  for_chunks(nf, options.threads, [&](int b, int e, int) {
     for (int f = b; f < e; ++f)
       bad[static_cast<size_t>(f)] =
           bad_face(F, f, images, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
@@ -202,8 +205,8 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   std::vector<Eigen::Matrix3d> rot(static_cast<size_t>(nf));
   auto local_step = [&](const Eigen::MatrixXd& x) {
     // Returns the ARAP energy of x (with the rotations fitted to it).
-    std::vector<double> chunk_energy((nf + 2047) / 2048, 0.0);
-    for_chunks(nf, options.threads, [&](int b, int e) {
+    std::vector<double> chunk_energy(static_cast<size_t>(chunk_count(nf)), 0.0);
+    for_chunks(nf, options.threads, [&](int b, int e, int chunk) {
       double en = 0;
       for (int f = b; f < e; ++f) {
         // The best rotation maps the source triangle's plane onto the image's (normal to
@@ -240,7 +243,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
           en += 0.5 * cot(f, k) * (ei - R * es).squaredNorm();
         }
       }
-      chunk_energy[static_cast<size_t>(b / 2048)] = en;
+      chunk_energy[static_cast<size_t>(chunk)] = en;
     });
     double en = 0;
     for (double c : chunk_energy) en += c;
@@ -299,14 +302,14 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     if (!x.allFinite()) throw AlgorithmError("refine_map: the solve gave non-finite positions");
     // Candidate images; a projection that jumps (to a touching surface) is not taken.
     std::vector<ClosestPoint> cand = images;
-    std::vector<int> rejected_chunk((n + 2047) / 2048, 0);
-    for_chunks(n, options.threads, [&](int b, int e) {
+    std::vector<int> rejected_chunk(static_cast<size_t>(chunk_count(n)), 0);
+    for_chunks(n, options.threads, [&](int b, int e, int chunk) {
       for (int i = b; i < e; ++i) {
         const ClosestPoint& img = images[static_cast<size_t>(i)];
         const Eigen::Vector3d q = x.row(i).transpose();
         const ClosestPoint c = closest_point_near(tree, nb, q, img.face);
         if ((c.point - img.point).norm() > max_step) {
-          ++rejected_chunk[static_cast<size_t>(b / 2048)];
+          ++rejected_chunk[static_cast<size_t>(chunk)];
           continue;
         }
         cand[static_cast<size_t>(i)] = c;
@@ -316,7 +319,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     // No new flipped or degenerate image triangle: the vertices of every face that turns bad
     // keep their images, until no face turns bad (at worst every vertex keeps its image).
     std::vector<char> now(static_cast<size_t>(nf), 0);
-    for_chunks(nf, options.threads, [&](int b, int e) {
+    for_chunks(nf, options.threads, [&](int b, int e, int) {
       for (int f = b; f < e; ++f)
         now[static_cast<size_t>(f)] =
             bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
@@ -344,7 +347,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       std::sort(faces.begin(), faces.end());
       faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
       check.clear();
-      for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e) {
+      for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e, int) {
         for (int k = b; k < e; ++k) {
           const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
           now[f] = bad_face(F, static_cast<int>(f), cand, min_area2, tree, target_normals, hint[f])
