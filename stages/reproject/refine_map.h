@@ -61,7 +61,9 @@ struct RefineOptions {
   double max_bad_fraction = 0.01;
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
-  int threads = 0;  ///< 0: all cores (the result does not depend on it)
+  /// 0: all cores (the result does not depend on it). Not a parameter of xparam-reproject:
+  /// run_reproject sets it from ReprojectOptions::threads.
+  int threads = 0;
 };
 
 struct RefineStats {

@@ -47,7 +47,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, gr
                                    max_candidates, query_budget, min_query_budget, patience,
                                    repeats, repeat_max_fraction)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RefineOptions, iterations, surface_weight, normal_weight,
-                                   cg_iterations, max_bad_fraction, max_step, threads)
+                                   cg_iterations, max_bad_fraction, max_step)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, refine)
 
 }  // namespace xparam
