@@ -71,6 +71,7 @@ TEST(Evaluate, SphereGroundTruthAgainstItselfScoresZero) {
   const json& m = r.metrics;
   EXPECT_EQ(m["coverage"].get<double>(), 1.0) << "coverage of the identity map";
   EXPECT_EQ(m["flipped_count"].get<int>(), 0) << "flips of the identity map";
+  EXPECT_TRUE(m["flipped_faces"].empty()) << "no flipped face listed for the identity map";
   EXPECT_EQ(m["degenerate_count"].get<int>(), 0) << "degenerate images of the identity map";
   EXPECT_EQ(gt_block(r)["max"].get<double>(), 0.0) << "ground truth against itself";
   EXPECT_EQ(gt_block(r)["evaluated"].get<int>(), s.num_vertices()) << "every vertex evaluated";
@@ -157,6 +158,15 @@ TEST(Evaluate, MirroredMapOfSymmetricShapeIsWrongFarFromThePlane) {
   EXPECT_GT(far, 200) << "enough vertices far from the plane";
   EXPECT_GT(r.metrics["flipped_fraction"].get<double>(), 0.95)
       << "a reflection flips every triangle";
+  // flipped_faces: the ids of the flagged faces, in order, at most 1000 of them.
+  const std::vector<int> listed = r.metrics["flipped_faces"].get<std::vector<int>>();
+  std::vector<int> flagged;
+  for (size_t f = 0; f < r.flipped.size(); ++f)
+    if (r.flipped[f] && flagged.size() < 1000) flagged.push_back(static_cast<int>(f));
+  EXPECT_EQ(listed, flagged) << "flipped_faces lists the first flipped faces";
+  EXPECT_EQ(static_cast<int>(listed.size()),
+            std::min(1000, r.metrics["flipped_count"].get<int>()))
+      << "flipped_faces: min(1000, flipped_count) ids";
   EXPECT_EQ(r.metrics["coverage"].get<double>(), 1.0) << "projected images lie on the surface";
   // Euclidean variant: chord <= arc.
   opt.euclidean = true;

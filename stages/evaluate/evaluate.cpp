@@ -22,6 +22,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// triangle's area (sigma1 * sigma2 < 1e-12), a source triangle when its area is below this
 /// fraction of the mean source face area.
 constexpr double kDegenerateArea = 1e-12;
+/// metrics.json lists the ids of at most this many flipped faces.
+constexpr int kListedFlips = 1000;
 
 // Linear-interpolation percentile (numpy's default) of sorted values.
 double percentile_sorted(const std::vector<double>& s, double q) {
@@ -199,6 +201,13 @@ EvaluateResult run_evaluate(const EvaluateOptions& opt, const Mesh& source, cons
     weight.push_back(a_src);
   }
   m["flipped_count"] = flipped;
+  {
+    // The ids of the first few flipped source faces: where to look (render, a mesh viewer).
+    std::vector<int> ids;
+    for (int f = 0; f < nf && static_cast<int>(ids.size()) < kListedFlips; ++f)
+      if (res.flipped[static_cast<size_t>(f)]) ids.push_back(f);
+    m["flipped_faces"] = ids;
+  }
   m["flipped_fraction"] = nf ? static_cast<double>(flipped) / nf : 0.0;
   m["degenerate_count"] = degenerate;
   m["degenerate_source_faces"] = degenerate_source;

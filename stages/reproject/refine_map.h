@@ -56,8 +56,9 @@ struct RefineOptions {
   //   0.03 + normal 3, 10 iterations, cg 5:       0.0266 / 0.0109 / 0.0047 / 0.0303
   // The default costs about 1 s on the 19k-vertex horse (isotropic 10 iterations: 0.6 s).
   /// The refinement assumes a nearly fold-free map: with more than this fraction of the image
-  /// triangles flipped or collapsed it is skipped (tosca david0->david1 has 2.2 % left after
-  /// the untangling; refining it took 12 s and lowered its ARAP energy by 0.5 %).
+  /// triangles flipped or collapsed it is skipped (tosca david0->david1 has 1.6 % flipped after
+  /// the untangling; refining it anyway made its reproject 10.0 -> 13.6 s, median of 3, for a
+  /// 2.7 % lower ARAP energy and 1719 -> 1714 flipped triangles).
   double max_bad_fraction = 0.01;
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
