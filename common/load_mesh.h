@@ -51,6 +51,10 @@ struct LoadedMesh {
   std::string sha256;
   Mesh mesh;
   MeshRepairReport report;
+  /// Per face of `mesh`: 1 if load_mesh reversed its winding, so that its corners are the file
+  /// face's corners 0, 2, 1 (map.json's bary is in the file's corner order). Empty if no face
+  /// was reversed; 0 for faces load_mesh appended (hole filling), which the file does not have.
+  std::vector<char> reversed_faces;
   int original_vertices() const { return report.file_vertices; }
 };
 

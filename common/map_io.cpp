@@ -34,6 +34,22 @@ void check_length(const json& arr, const std::string& path, const std::string& f
                                       " (one per source mesh vertex)");
 }
 
+// Barycentric weights between the repaired mesh's corner order and the file's: a reversed face's
+// corners are the file's 0, 2, 1 (the swap is its own inverse).
+Eigen::Vector3d file_corner_order(const Eigen::Vector3d& b, int face,
+                                  const std::vector<char>& reversed) {
+  if (face < 0 || static_cast<size_t>(face) >= reversed.size() ||
+      !reversed[static_cast<size_t>(face)])
+    return b;
+  return Eigen::Vector3d(b[0], b[2], b[1]);
+}
+
+json map_document(const SurfaceMap& map, int target_faces, const json& provenance,
+                  const std::vector<char>& reversed);
+SurfaceMap read_map_document(const json& doc, const std::string& path, int source_vertices,
+                             const Mesh& target, bool allow_missing,
+                             const std::vector<char>& reversed);
+
 }  // namespace
 
 Eigen::Vector3d surface_point_position(const Mesh& target, int face, const Eigen::Vector3d& bary) {
@@ -43,11 +59,34 @@ Eigen::Vector3d surface_point_position(const Mesh& target, int face, const Eigen
 }
 
 json surface_map_to_json(const SurfaceMap& map, int target_faces, const json& provenance) {
+  return map_document(map, target_faces, provenance, {});
+}
+
+json surface_map_to_json(const SurfaceMap& map, const LoadedMesh& target, const json& provenance) {
+  return map_document(map, target.mesh.num_faces(), provenance, target.reversed_faces);
+}
+
+SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int source_vertices,
+                                 const Mesh& target, bool allow_missing) {
+  return read_map_document(doc, path, source_vertices, target, allow_missing, {});
+}
+
+SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int source_vertices,
+                                 const LoadedMesh& target, bool allow_missing) {
+  return read_map_document(doc, path, source_vertices, target.mesh, allow_missing,
+                           target.reversed_faces);
+}
+
+namespace {
+
+json map_document(const SurfaceMap& map, int target_faces, const json& provenance,
+                  const std::vector<char>& reversed) {
   json faces = json::array(), bary = json::array(), pos = json::array();
   for (int i = 0; i < map.size(); ++i) {
     const size_t s = static_cast<size_t>(i);
     faces.push_back(map.target_face[s]);
-    bary.push_back({map.bary[s][0], map.bary[s][1], map.bary[s][2]});
+    const Eigen::Vector3d b = file_corner_order(map.bary[s], map.target_face[s], reversed);
+    bary.push_back({b[0], b[1], b[2]});
     pos.push_back({map.position[s][0], map.position[s][1], map.position[s][2]});
   }
   return {{"schema", schema_tag("map", kMapSchemaMajor)},
@@ -59,8 +98,9 @@ json surface_map_to_json(const SurfaceMap& map, int target_faces, const json& pr
           {"provenance", provenance}};
 }
 
-SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int source_vertices,
-                                 const Mesh& target, bool allow_missing) {
+SurfaceMap read_map_document(const json& doc, const std::string& path, int source_vertices,
+                             const Mesh& target, bool allow_missing,
+                             const std::vector<char>& reversed) {
   const int nf = target.num_faces();
   auto count = doc.find("source_vertices");
   if (count != doc.end() &&
@@ -103,7 +143,8 @@ SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int s
                                           " is out of range (the target mesh has " +
                                           std::to_string(nf) + " faces)");
       map.target_face[i] = static_cast<int>(fi);
-      map.bary[i] = read_triple(bary, i, path, "bary");
+      map.bary[i] = file_corner_order(read_triple(bary, i, path, "bary"), map.target_face[i],
+                                      reversed);
       const double sum = map.bary[i].sum();
       if (std::abs(sum - 1.0) > kBarySumTolerance)
         throw InvalidInputError(
@@ -134,6 +175,8 @@ SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int s
   }
   return map;
 }
+
+}  // namespace
 
 SurfaceMap vertex_map_to_surface_map(const std::vector<int>& target_vertex, const Mesh& target) {
   const int nv = target.num_vertices();

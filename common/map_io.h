@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/json_io.h"
+#include "common/load_mesh.h"
 #include "common/mesh.h"
 
 namespace xparam {
@@ -19,7 +20,8 @@ struct SurfaceMap {
   /// was told so (ground truth), never in a map.json written by the pipeline.
   std::vector<int> target_face;
   /// Barycentric coordinates of the image for the corners F(target_face, 0..2) of the repaired
-  /// target mesh (the file's order unless load_mesh re-oriented that face).
+  /// target mesh (the file's order unless load_mesh re-oriented that face; map.json has the
+  /// file's order for every face the file has, see the LoadedMesh overloads below).
   std::vector<Eigen::Vector3d> bary;
   /// Image positions (normally the barycentric combination of the face corners).
   std::vector<Eigen::Vector3d> position;
@@ -40,6 +42,13 @@ json surface_map_to_json(const SurfaceMap& map, int target_faces, const json& pr
 /// `allow_missing`, target_face -1 marks a vertex without image (its other fields are ignored).
 SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int source_vertices,
                                  const Mesh& target, bool allow_missing = false);
+
+/// The same for a target loaded by load_mesh, whose reversed faces (LoadedMesh::reversed_faces)
+/// have their bary in the file's corner order in the document: these are the functions the
+/// stages use, so that map.json's bary fits the target file as it is.
+json surface_map_to_json(const SurfaceMap& map, const LoadedMesh& target, const json& provenance);
+SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int source_vertices,
+                                 const LoadedMesh& target, bool allow_missing = false);
 
 /// Position of barycentric point (face, bary) of `target`.
 Eigen::Vector3d surface_point_position(const Mesh& target, int face, const Eigen::Vector3d& bary);

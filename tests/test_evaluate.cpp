@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -272,6 +273,39 @@ TEST(Evaluate, MapJsonRoundTripAndValidation) {
   json d4 = doc;
   d4["bary"][3] = {0.5, "x", 0.5};
   expect_bad(d4, s.num_vertices(), "3 numbers");
+}
+
+TEST(Evaluate, MapJsonBaryIsInTheTargetFilesCornerOrder) {
+  // Face 7 of the target file is wound against its neighbours; load_mesh reverses it. map.json
+  // must give bary for the file's corners (the public interface), so a reader that
+  // takes the target file as it is finds the same point, and reading it back restores the map.
+  const std::string dir = temp_dir("eval-map-corners");
+  const Mesh s = icosphere(1);
+  Mesh file = s;
+  std::swap(file.F(7, 1), file.F(7, 2));
+  write_mesh(dir + "/t.off", file);
+  const LoadedMesh tgt = load_mesh(dir + "/t.off");
+  ASSERT_EQ(tgt.report.reoriented_faces, 1) << "test set-up: one face re-oriented";
+  ASSERT_EQ(tgt.reversed_faces.size(), static_cast<size_t>(tgt.mesh.num_faces()))
+      << "reversed_faces: one flag per face";
+  EXPECT_EQ(tgt.reversed_faces[7], 1) << "face 7 is flagged";
+  EXPECT_EQ(std::count(tgt.reversed_faces.begin(), tgt.reversed_faces.end(), 1), 1)
+      << "only face 7 is flagged";
+  SurfaceMap map = identity_map(s, tgt.mesh);
+  map.target_face[0] = 7;
+  map.bary[0] = Eigen::Vector3d(0.1, 0.3, 0.6);
+  map.position[0] = surface_point_position(tgt.mesh, 7, map.bary[0]);
+  const json doc = surface_map_to_json(map, tgt, json::object());
+  Eigen::Vector3d from_file = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 3; ++k)
+    from_file += doc["bary"][0][static_cast<size_t>(k)].get<double>() *
+                 file.V.row(file.F(7, k)).transpose();
+  EXPECT_LT((from_file - map.position[0]).norm(), 1e-12)
+      << "bary with the file's corners gives the position";
+  const SurfaceMap back = surface_map_from_json(doc, "m.json", s.num_vertices(), tgt);
+  EXPECT_LT((back.bary[0] - map.bary[0]).norm(), 1e-15) << "read back in the repaired order";
+  EXPECT_LT((back.position[0] - map.position[0]).norm(), 1e-12) << "position read back";
+  EXPECT_EQ(back.bary[1], map.bary[1]) << "a face that was not reversed is unchanged";
 }
 
 TEST(Evaluate, BeCoSFacePermutationForReorientedFaces) {

@@ -255,7 +255,7 @@ GroundTruth read_ground_truth(const std::string& spec, const LoadedMesh& source,
     int n = source.mesh.num_vertices();
     if (arr && arr->is_array() && static_cast<long long>(arr->size()) == source.original_vertices())
       n = source.original_vertices();
-    SurfaceMap map = surface_map_from_json(doc, path, n, target.mesh, true);
+    SurfaceMap map = surface_map_from_json(doc, path, n, target, true);
     map.target_face.resize(static_cast<size_t>(source.mesh.num_vertices()), -1);
     map.bary.resize(static_cast<size_t>(source.mesh.num_vertices()), Eigen::Vector3d::Zero());
     map.position.resize(static_cast<size_t>(source.mesh.num_vertices()), Eigen::Vector3d::Zero());

@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
     require_made_from(map_doc, map_path, "source_mesh", source_path, source.sha256);
     require_made_from(map_doc, map_path, "target_mesh", target_path, target.sha256);
     const SurfaceMap map = parse_fields(map_path, [&]() {
-      return surface_map_from_json(map_doc, map_path, source.mesh.num_vertices(), target.mesh);
+      return surface_map_from_json(map_doc, map_path, source.mesh.num_vertices(), target);
     });
     GroundTruth gt;
     if (!gt_spec.empty())

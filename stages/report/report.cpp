@@ -206,7 +206,7 @@ Inputs load_inputs(const ReportFiles& f) {
     made_from(md, f.map, "smoothed", f.smoothed);
     in.map_doc = md;
     in.map = parse_fields(
-        f.map, [&] { return surface_map_from_json(in.map_doc, f.map, S.num_vertices(), T); });
+        f.map, [&] { return surface_map_from_json(in.map_doc, f.map, S.num_vertices(), in.target); });
   }
   if (!f.metrics.empty()) {
     in.metrics = stage_doc("metrics", "evaluate", f.metrics, "metrics", 1);

@@ -167,7 +167,7 @@ int main(int argc, char** argv) {
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},
                                   {"untangle_relocations", r.untangle.relocated},
                                   {"untangle_budget_exhausted", r.untangle.budget_exhausted}});
-    json doc = surface_map_to_json(r.map, T.mesh.num_faces(), prov.to_json());
+    json doc = surface_map_to_json(r.map, T, prov.to_json());
     if (!ply_path.empty()) {
       Mesh on_target;
       on_target.F = S.mesh.F;
