@@ -92,9 +92,6 @@ GroundTruth read_becos(const std::vector<Line>& lines, const std::string& path,
   if (target.report.triangulated_polygons > 0)
     throw InvalidInputError(path, "face ids cannot be matched: target mesh " + target.path +
                                       " has polygons that load_mesh triangulated");
-  // Faces whose winding load_mesh reversed: map file-order weights onto the repaired rows.
-  RawMesh raw;
-  if (target.report.reoriented_faces > 0) raw = read_mesh_raw(target.path);
   for (int i = 0; i < n; ++i) {
     const Line& l = lines[static_cast<size_t>(i)];
     if (l.tokens.size() != 4)
@@ -121,14 +118,10 @@ GroundTruth read_becos(const std::vector<Line>& lines, const std::string& path,
                                         ", not 1");
     w /= sum;
     const int face = static_cast<int>(f);
-    if (!raw.faces.empty()) {
-      const std::vector<int>& orig = raw.faces[static_cast<size_t>(face)];
-      Eigen::Vector3d permuted = Eigen::Vector3d::Zero();
-      for (int k = 0; k < 3; ++k)
-        for (int j = 0; j < 3; ++j)
-          if (target.mesh.F(face, k) == orig[static_cast<size_t>(j)]) permuted[k] = w[j];
-      w = permuted;
-    }
+    // A face whose winding load_mesh reversed has the file's corners 0, 2, 1.
+    if (static_cast<size_t>(face) < target.reversed_faces.size() &&
+        target.reversed_faces[static_cast<size_t>(face)])
+      w = Eigen::Vector3d(w[0], w[2], w[1]);
     gt.source_vertex.push_back(i);
     gt.target.push_back(SurfacePoint{face, w});
   }
