@@ -322,7 +322,8 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
   for (int f = 0; f < nf; ++f) rep.reoriented_faces += flipped[static_cast<size_t>(f)];
   if (rep.reoriented_faces > 0) {
     out.reversed_faces.assign(static_cast<size_t>(m.F.rows()), 0);
-    for (int f = 0; f < nf; ++f) out.reversed_faces[static_cast<size_t>(f)] = flipped[static_cast<size_t>(f)];
+    for (int f = 0; f < nf; ++f)
+      out.reversed_faces[static_cast<size_t>(f)] = flipped[static_cast<size_t>(f)];
   }
   for (int f = 0; f < m.F.rows(); ++f) {
     Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));

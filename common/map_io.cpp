@@ -143,8 +143,8 @@ SurfaceMap read_map_document(const json& doc, const std::string& path, int sourc
                                           " is out of range (the target mesh has " +
                                           std::to_string(nf) + " faces)");
       map.target_face[i] = static_cast<int>(fi);
-      map.bary[i] = file_corner_order(read_triple(bary, i, path, "bary"), map.target_face[i],
-                                      reversed);
+      map.bary[i] =
+          file_corner_order(read_triple(bary, i, path, "bary"), map.target_face[i], reversed);
       const double sum = map.bary[i].sum();
       if (std::abs(sum - 1.0) > kBarySumTolerance)
         throw InvalidInputError(

@@ -1,6 +1,6 @@
-#include <algorithm>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -165,8 +165,7 @@ TEST(Evaluate, MirroredMapOfSymmetricShapeIsWrongFarFromThePlane) {
   for (size_t f = 0; f < r.flipped.size(); ++f)
     if (r.flipped[f] && flagged.size() < 1000) flagged.push_back(static_cast<int>(f));
   EXPECT_EQ(listed, flagged) << "flipped_faces lists the first flipped faces";
-  EXPECT_EQ(static_cast<int>(listed.size()),
-            std::min(1000, r.metrics["flipped_count"].get<int>()))
+  EXPECT_EQ(static_cast<int>(listed.size()), std::min(1000, r.metrics["flipped_count"].get<int>()))
       << "flipped_faces: min(1000, flipped_count) ids";
   EXPECT_EQ(r.metrics["coverage"].get<double>(), 1.0) << "projected images lie on the surface";
   // Euclidean variant: chord <= arc.
@@ -298,8 +297,8 @@ TEST(Evaluate, MapJsonBaryIsInTheTargetFilesCornerOrder) {
   const json doc = surface_map_to_json(map, tgt, json::object());
   Eigen::Vector3d from_file = Eigen::Vector3d::Zero();
   for (int k = 0; k < 3; ++k)
-    from_file += doc["bary"][0][static_cast<size_t>(k)].get<double>() *
-                 file.V.row(file.F(7, k)).transpose();
+    from_file +=
+        doc["bary"][0][static_cast<size_t>(k)].get<double>() * file.V.row(file.F(7, k)).transpose();
   EXPECT_LT((from_file - map.position[0]).norm(), 1e-12)
       << "bary with the file's corners gives the position";
   const SurfaceMap back = surface_map_from_json(doc, "m.json", s.num_vertices(), tgt);

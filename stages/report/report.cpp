@@ -205,8 +205,9 @@ Inputs load_inputs(const ReportFiles& f) {
     check_meshes(md, f.map);
     made_from(md, f.map, "smoothed", f.smoothed);
     in.map_doc = md;
-    in.map = parse_fields(
-        f.map, [&] { return surface_map_from_json(in.map_doc, f.map, S.num_vertices(), in.target); });
+    in.map = parse_fields(f.map, [&] {
+      return surface_map_from_json(in.map_doc, f.map, S.num_vertices(), in.target);
+    });
   }
   if (!f.metrics.empty()) {
     in.metrics = stage_doc("metrics", "evaluate", f.metrics, "metrics", 1);
