@@ -1,6 +1,9 @@
 #include "common/map_orientation.h"
 
 #include <algorithm>
+#include <thread>
+
+#include "common/parallel_for.h"
 
 namespace xparam {
 
@@ -31,15 +34,21 @@ std::vector<char> flipped_image_faces(const Eigen::MatrixXi& source_faces,
                                       const std::vector<Eigen::Vector3d>& image,
                                       const std::vector<int>& image_face, const AabbTree& tree,
                                       const Eigen::MatrixXd& target_normals) {
-  std::vector<char> out(static_cast<size_t>(source_faces.rows()), 0);
-  for (Eigen::Index f = 0; f < source_faces.rows(); ++f) {
-    const size_t a = static_cast<size_t>(source_faces(f, 0)),
-                 b = static_cast<size_t>(source_faces(f, 1)),
-                 c = static_cast<size_t>(source_faces(f, 2));
-    if ((image[b] - image[a]).cross(image[c] - image[a]).squaredNorm() == 0.0) continue;
-    out[static_cast<size_t>(f)] =
-        image_triangle_flipped(tree, target_normals, image[a], image[b], image[c], image_face[a]);
-  }
+  const int nf = static_cast<int>(source_faces.rows());
+  std::vector<char> out(static_cast<size_t>(nf), 0);
+  // Faces are independent: chunks on all cores (the flags do not depend on the thread count).
+  constexpr int kChunk = 2048;
+  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  parallel_for((nf + kChunk - 1) / kChunk, threads, [&](int chunk) {
+    for (int f = chunk * kChunk; f < std::min(nf, (chunk + 1) * kChunk); ++f) {
+      const size_t a = static_cast<size_t>(source_faces(f, 0)),
+                   b = static_cast<size_t>(source_faces(f, 1)),
+                   c = static_cast<size_t>(source_faces(f, 2));
+      if ((image[b] - image[a]).cross(image[c] - image[a]).squaredNorm() == 0.0) continue;
+      out[static_cast<size_t>(f)] =
+          image_triangle_flipped(tree, target_normals, image[a], image[b], image[c], image_face[a]);
+    }
+  });
   return out;
 }
 

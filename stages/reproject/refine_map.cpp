@@ -32,6 +32,17 @@ void for_chunks(int n, int threads, const std::function<void(int, int, int)>& wo
                [&](int c) { work(c * kChunk, std::min(n, (c + 1) * kChunk), c); });
 }
 
+/// solver.solve(B), one column per thread (each column is solved as in the block solve, so the
+/// result does not depend on the thread count).
+Eigen::MatrixXd solve_columns(const Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>>& solver,
+                              const Eigen::MatrixXd& B, int threads) {
+  if (threads <= 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  Eigen::MatrixXd X(B.rows(), B.cols());
+  parallel_for(static_cast<int>(B.cols()), threads,
+               [&](int c) { X.col(c) = solver.solve(B.col(c)); });
+  return X;
+}
+
 /// An orthonormal frame of the plane of (p0, p1, p2): columns e1 (along p1 - p0), e2, normal.
 /// False for a degenerate triangle.
 bool plane_frame(const Eigen::Vector3d& p0, const Eigen::Vector3d& p1, const Eigen::Vector3d& p2,
@@ -267,7 +278,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     Eigen::MatrixXd x;
     if (!anisotropic) {
       for (int i = 0; i < n; ++i) rhs.row(i) += pull(i) * y.row(i);
-      x = solver.solve(rhs);
+      x = solve_columns(solver, rhs, options.threads);
     } else {
       // D(X)_i = pull_t X_i + (pull_n - pull_t) (n_i . X_i) n_i, n_i the image's face normal.
       Eigen::MatrixXd nrm(n, 3);
@@ -283,7 +294,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       rhs += pull_of(y);
       x = y;
       Eigen::MatrixXd r = rhs - L * x - pull_of(x);
-      Eigen::MatrixXd z = solver.solve(r);
+      Eigen::MatrixXd z = solve_columns(solver, r, options.threads);
       Eigen::MatrixXd d = z;
       double rz = (r.array() * z.array()).sum();
       for (int k = 0; k < options.cg_iterations && rz > 0; ++k) {
@@ -293,7 +304,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
         const double alpha = rz / dAd;
         x += alpha * d;
         r -= alpha * Ad;
-        z = solver.solve(r);
+        z = solve_columns(solver, r, options.threads);
         const double rz_new = (r.array() * z.array()).sum();
         d = z + (rz_new / rz) * d;
         rz = rz_new;
