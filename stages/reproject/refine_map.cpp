@@ -327,14 +327,25 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       }
     });
     for (int r : rejected_chunk) stats.rejected_jumps += r;
+    // A face whose corners all keep their images keeps its state (the test is a function of
+    // the three images): it is not tested again.
+    auto unchanged = [&](int f) {
+      for (int k = 0; k < 3; ++k) {
+        const ClosestPoint& c = cand[static_cast<size_t>(F(f, k))];
+        const ClosestPoint& o = images[static_cast<size_t>(F(f, k))];
+        if (c.face != o.face || c.point != o.point) return false;
+      }
+      return true;
+    };
     // No new flipped or degenerate image triangle: the vertices of every face that turns bad
     // keep their images, until no face turns bad (at worst every vertex keeps its image).
     std::vector<char> now(static_cast<size_t>(nf), 0);
     for_chunks(nf, options.threads, [&](int b, int e, int) {
       for (int f = b; f < e; ++f)
         now[static_cast<size_t>(f)] =
-            bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
-                                                                                                : 0;
+            unchanged(f) ? bad[static_cast<size_t>(f)]
+            : bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
+                                                                                                  : 0;
     });
     std::vector<int> check;
     for (int f = 0; f < nf; ++f)
@@ -361,7 +372,8 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e, int) {
         for (int k = b; k < e; ++k) {
           const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
-          now[f] = bad_face(F, static_cast<int>(f), cand, min_area2, tree, target_normals, hint[f])
+          now[f] = unchanged(static_cast<int>(f)) ? bad[f]
+                   : bad_face(F, static_cast<int>(f), cand, min_area2, tree, target_normals, hint[f])
                        ? 1
                        : 0;
         }
