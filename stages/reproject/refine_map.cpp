@@ -337,15 +337,17 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       }
       return true;
     };
+    auto state_of = [&](int f) -> char {
+      if (unchanged(f)) return bad[static_cast<size_t>(f)];
+      return bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
+                                                                                                 : 0;
+    };
     // No new flipped or degenerate image triangle: the vertices of every face that turns bad
     // keep their images, until no face turns bad (at worst every vertex keeps its image).
     std::vector<char> now(static_cast<size_t>(nf), 0);
     for_chunks(nf, options.threads, [&](int b, int e, int) {
       for (int f = b; f < e; ++f)
-        now[static_cast<size_t>(f)] =
-            unchanged(f) ? bad[static_cast<size_t>(f)]
-            : bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
-                                                                                                  : 0;
+        now[static_cast<size_t>(f)] = state_of(f);
     });
     std::vector<int> check;
     for (int f = 0; f < nf; ++f)
@@ -372,10 +374,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e, int) {
         for (int k = b; k < e; ++k) {
           const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
-          now[f] = unchanged(static_cast<int>(f)) ? bad[f]
-                   : bad_face(F, static_cast<int>(f), cand, min_area2, tree, target_normals, hint[f])
-                       ? 1
-                       : 0;
+          now[f] = state_of(static_cast<int>(f));
         }
       });
       for (int f : faces)
