@@ -339,15 +339,15 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     };
     auto state_of = [&](int f) -> char {
       if (unchanged(f)) return bad[static_cast<size_t>(f)];
-      return bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
-                                                                                                 : 0;
+      return bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)])
+                 ? 1
+                 : 0;
     };
     // No new flipped or degenerate image triangle: the vertices of every face that turns bad
     // keep their images, until no face turns bad (at worst every vertex keeps its image).
     std::vector<char> now(static_cast<size_t>(nf), 0);
     for_chunks(nf, options.threads, [&](int b, int e, int) {
-      for (int f = b; f < e; ++f)
-        now[static_cast<size_t>(f)] = state_of(f);
+      for (int f = b; f < e; ++f) now[static_cast<size_t>(f)] = state_of(f);
     });
     std::vector<int> check;
     for (int f = 0; f < nf; ++f)
