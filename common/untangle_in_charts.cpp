@@ -137,8 +137,14 @@ class ChartUntangler {
     budget_ = static_cast<long long>(options.work_budget) *
               std::max(source.num_vertices(), target.num_vertices());
     target_edge_ = mean_edge_length(target);
-    flags_.resize(static_cast<size_t>(source.num_faces()));
-    for (int f = 0; f < source.num_faces(); ++f) flags_[static_cast<size_t>(f)] = bad(f);
+    // bad(f) for every face: the flip flags on all cores, plus the zero-area images.
+    count_flipped_images(source.F, images, tree, normals, &flags_);
+    for (int f = 0; f < source.num_faces(); ++f) {
+      const Eigen::Vector3d& a = img_[static_cast<size_t>(S_.F(f, 0))].point;
+      const Eigen::Vector3d& b = img_[static_cast<size_t>(S_.F(f, 1))].point;
+      const Eigen::Vector3d& c = img_[static_cast<size_t>(S_.F(f, 2))].point;
+      if ((b - a).cross(c - a).squaredNorm() == 0.0) flags_[static_cast<size_t>(f)] = 1;
+    }
   }
 
   long long work() const { return work_; }
