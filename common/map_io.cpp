@@ -34,16 +34,6 @@ void check_length(const json& arr, const std::string& path, const std::string& f
                                       " (one per source mesh vertex)");
 }
 
-// Barycentric weights between the repaired mesh's corner order and the file's: a reversed face's
-// corners are the file's 0, 2, 1 (the swap is its own inverse).
-Eigen::Vector3d file_corner_order(const Eigen::Vector3d& b, int face,
-                                  const std::vector<char>& reversed) {
-  if (face < 0 || static_cast<size_t>(face) >= reversed.size() ||
-      !reversed[static_cast<size_t>(face)])
-    return b;
-  return Eigen::Vector3d(b[0], b[2], b[1]);
-}
-
 json map_document(const SurfaceMap& map, int target_faces, const json& provenance,
                   const std::vector<char>& reversed);
 SurfaceMap read_map_document(const json& doc, const std::string& path, int source_vertices,
@@ -51,6 +41,14 @@ SurfaceMap read_map_document(const json& doc, const std::string& path, int sourc
                              const std::vector<char>& reversed);
 
 }  // namespace
+
+Eigen::Vector3d file_corner_order(const Eigen::Vector3d& bary, int face,
+                                  const std::vector<char>& reversed_faces) {
+  if (face < 0 || static_cast<size_t>(face) >= reversed_faces.size() ||
+      !reversed_faces[static_cast<size_t>(face)])
+    return bary;
+  return Eigen::Vector3d(bary[0], bary[2], bary[1]);
+}
 
 Eigen::Vector3d surface_point_position(const Mesh& target, int face, const Eigen::Vector3d& bary) {
   return bary[0] * target.V.row(target.F(face, 0)).transpose() +

@@ -50,6 +50,12 @@ json surface_map_to_json(const SurfaceMap& map, const LoadedMesh& target, const 
 SurfaceMap surface_map_from_json(const json& doc, const std::string& path, int source_vertices,
                                  const LoadedMesh& target, bool allow_missing = false);
 
+/// Barycentric weights of a point of `face` converted between the repaired mesh's corner order
+/// and the file's (LoadedMesh::reversed_faces: a reversed face's corners are the file's 0, 2, 1;
+/// the swap is its own inverse, so it converts both ways).
+Eigen::Vector3d file_corner_order(const Eigen::Vector3d& bary, int face,
+                                  const std::vector<char>& reversed_faces);
+
 /// Position of barycentric point (face, bary) of `target`.
 Eigen::Vector3d surface_point_position(const Mesh& target, int face, const Eigen::Vector3d& bary);
 

@@ -7,7 +7,7 @@
 
 #include "common/atomic_write.h"
 #include "common/errors.h"
-#include "common/mesh_io.h"
+#include "common/map_io.h"
 
 namespace xparam {
 namespace {
@@ -118,10 +118,7 @@ GroundTruth read_becos(const std::vector<Line>& lines, const std::string& path,
                                         ", not 1");
     w /= sum;
     const int face = static_cast<int>(f);
-    // A face whose winding load_mesh reversed has the file's corners 0, 2, 1.
-    if (static_cast<size_t>(face) < target.reversed_faces.size() &&
-        target.reversed_faces[static_cast<size_t>(face)])
-      w = Eigen::Vector3d(w[0], w[2], w[1]);
+    w = file_corner_order(w, face, target.reversed_faces);
     gt.source_vertex.push_back(i);
     gt.target.push_back(SurfacePoint{face, w});
   }
