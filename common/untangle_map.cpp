@@ -14,6 +14,105 @@
 namespace xparam {
 namespace {
 
+struct Candidate {
+  double dist;  ///< squared distance to the neighbours' mean-value average
+  int face;
+  Eigen::Vector3d bary, point;
+};
+
+// Relocation candidates for source vertex v (see the header), nearest to `avg` (the mean-value
+// average of its neighbours' images) first, at most `limit`: the closest point to the average,
+// the corners and centroids of the target faces within a few rings of v's image (more where
+// its image edges are long), and short moves toward the average and the neighbours where they
+// are short. seen_mark (#F target, any values) and stamp are scratch.
+void relocation_candidates(const UntangleOptions& options, int v, const Eigen::Vector3d& avg,
+                           const Mesh& target, const VertexFaces& tf, const EdgeWeights& w,
+                           const AabbTree& tree, const std::vector<ClosestPoint>& images,
+                           double target_edge, int limit, std::vector<int>& seen_mark, int& stamp,
+                           long long* queries, std::vector<Candidate>& cands,
+                           bool on_edges = false) {
+  const ClosestPoint& img = images[static_cast<size_t>(v)];
+  std::vector<int> ring;
+  // Target faces within search_rings rings (through shared vertices) of the current face.
+  ++stamp;
+  ring.assign(1, img.face);
+  seen_mark[static_cast<size_t>(img.face)] = stamp;
+  size_t begin = 0;
+  // Coarse sources on fine targets: search as far as the vertex's image edges reach.
+  double reach = 0;
+  int deg = 0;
+  for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
+       ++e, ++deg)
+    reach += (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point)
+                 .norm();
+  const int rings =
+      std::max(options.search_rings,
+               std::min(options.max_search_rings,
+                        deg > 0 ? static_cast<int>(std::ceil(reach / deg / target_edge)) : 0));
+  for (int r = 0; r < rings; ++r) {
+    const size_t end = ring.size();
+    for (size_t i = begin; i < end; ++i)
+      for (int k = 0; k < 3; ++k)
+        tf.each(target.F(ring[i], k), [&](int g) {
+          if (seen_mark[static_cast<size_t>(g)] != stamp) {
+            seen_mark[static_cast<size_t>(g)] = stamp;
+            ring.push_back(g);
+          }
+        });
+    begin = end;
+  }
+  cands.clear();
+  {
+    const ClosestPoint cp = tree.closest_point(avg, img.face);
+    if (cp.face >= 0) cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
+  }
+  for (int g : ring) {
+    for (int k = -1; k < 3; ++k) {
+      Eigen::Vector3d b = Eigen::Vector3d::Constant(k < 0 ? 1.0 / 3.0 : 1.0 / 6.0);
+      if (k >= 0) b[k] = 2.0 / 3.0;
+      const Eigen::Vector3d p = b[0] * target.V.row(target.F(g, 0)).transpose() +
+                                b[1] * target.V.row(target.F(g, 1)).transpose() +
+                                b[2] * target.V.row(target.F(g, 2)).transpose();
+      cands.push_back({(p - avg).squaredNorm(), g, b, p});
+    }
+    // The target's own corners and edge midpoints: on a sharp rim (a thin ear) only image
+    // corners on the rim keep the chords on the surface.
+    for (int k = 0; on_edges && k < 6; ++k) {
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      if (k < 3) {
+        b[k] = 1.0;
+      } else {
+        b[k - 3] = b[(k - 2) % 3] = 0.5;
+      }
+      const Eigen::Vector3d p = b[0] * target.V.row(target.F(g, 0)).transpose() +
+                                b[1] * target.V.row(target.F(g, 1)).transpose() +
+                                b[2] * target.V.row(target.F(g, 2)).transpose();
+      cands.push_back({(p - avg).squaredNorm(), g, b, p});
+    }
+  }
+  // Fine candidates where the vertex's image edges are shorter than the target's mean edge:
+  // short moves along the surface toward each neighbour's image and toward the average (such
+  // small image triangles need steps below a target face).
+  if (options.fine_candidates && deg > 0 && reach / deg < target_edge) {
+    auto add_toward = [&](const Eigen::Vector3d& q) {
+      const ClosestPoint cp = tree.closest_point(q, img.face);
+      ++*queries;
+      if (cp.face >= 0)
+        cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
+    };
+    for (double t : {0.25, 0.5, 0.75}) add_toward(img.point + t * (avg - img.point));
+    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
+      for (double t : {0.15, 0.35}) {
+        const Eigen::Vector3d& nb =
+            images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+        add_toward(img.point + t * (nb - img.point));
+      }
+  }
+  std::stable_sort(cands.begin(), cands.end(),
+                   [](const Candidate& a, const Candidate& b) { return a.dist < b.dist; });
+  if (cands.size() > static_cast<size_t>(limit)) cands.resize(static_cast<size_t>(limit));
+}
+
 // Flipped or zero-area image triangles among the faces around source vertex v when v's image
 // is at p.
 // Counting stops at `limit`.
@@ -51,13 +150,8 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
       for (int k = 0; k < 3; ++k) verts.push_back(source.F(f, k));
   std::sort(verts.begin(), verts.end());
   verts.erase(std::unique(verts.begin(), verts.end()), verts.end());
-  struct Candidate {
-    double dist;
-    int face;
-    Eigen::Vector3d bary, point;
-  };
   std::vector<Candidate> cands;
-  std::vector<int> ring, seen_mark(static_cast<size_t>(target.num_faces()), -1);
+  std::vector<int> seen_mark(static_cast<size_t>(target.num_faces()), -1);
   int accepted = 0, stamp = 0;
   for (int v : verts) {
     if (*queries > budget) break;
@@ -69,77 +163,13 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
     for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
       avg += w.weight[static_cast<size_t>(e)] *
              images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
-    // Target faces within search_rings rings (through shared vertices) of the current face.
-    ++stamp;
-    ring.assign(1, img.face);
-    seen_mark[static_cast<size_t>(img.face)] = stamp;
-    size_t begin = 0;
-    // Coarse sources on fine targets: search as far as the vertex's image edges reach.
-    double reach = 0;
-    int deg = 0;
-    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
-         ++e, ++deg)
-      reach += (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point)
-                   .norm();
-    const int rings =
-        std::max(options.search_rings,
-                 std::min(options.max_search_rings,
-                          deg > 0 ? static_cast<int>(std::ceil(reach / deg / target_edge)) : 0));
-    for (int r = 0; r < rings; ++r) {
-      const size_t end = ring.size();
-      for (size_t i = begin; i < end; ++i)
-        for (int k = 0; k < 3; ++k)
-          tf.each(target.F(ring[i], k), [&](int g) {
-            if (seen_mark[static_cast<size_t>(g)] != stamp) {
-              seen_mark[static_cast<size_t>(g)] = stamp;
-              ring.push_back(g);
-            }
-          });
-      begin = end;
-    }
     // Candidates sorted by distance to the average: the first one with fewer flips than every
     // earlier one wins ties, so evaluation stops as soon as a flip-free candidate is found and
     // counting stops as soon as a candidate cannot beat the best so far.
-    cands.clear();
-    {
-      const ClosestPoint cp = tree.closest_point(avg, img.face);
-      if (cp.face >= 0)
-        cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
-    }
-    for (int g : ring) {
-      for (int k = -1; k < 3; ++k) {
-        Eigen::Vector3d b = Eigen::Vector3d::Constant(k < 0 ? 1.0 / 3.0 : 1.0 / 6.0);
-        if (k >= 0) b[k] = 2.0 / 3.0;
-        const Eigen::Vector3d p = b[0] * target.V.row(target.F(g, 0)).transpose() +
-                                  b[1] * target.V.row(target.F(g, 1)).transpose() +
-                                  b[2] * target.V.row(target.F(g, 2)).transpose();
-        cands.push_back({(p - avg).squaredNorm(), g, b, p});
-      }
-    }
-    // Fine candidates where the vertex's image edges are shorter than the target's mean edge:
-    // short moves along the surface toward each neighbour's image and toward the average (such
-    // small image triangles need steps below a target face).
-    if (options.fine_candidates && deg > 0 && reach / deg < target_edge) {
-      auto add_toward = [&](const Eigen::Vector3d& q) {
-        const ClosestPoint cp = tree.closest_point(q, img.face);
-        ++*queries;
-        if (cp.face >= 0)
-          cands.push_back({(cp.point - avg).squaredNorm(), cp.face, cp.bary, cp.point});
-      };
-      for (double t : {0.25, 0.5, 0.75}) add_toward(img.point + t * (avg - img.point));
-      for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
-        for (double t : {0.15, 0.35}) {
-          const Eigen::Vector3d& nb =
-              images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
-          add_toward(img.point + t * (nb - img.point));
-        }
-    }
-    std::stable_sort(cands.begin(), cands.end(),
-                     [](const Candidate& a, const Candidate& b) { return a.dist < b.dist; });
+    relocation_candidates(options, v, avg, target, tf, w, tree, images, target_edge,
+                          options.max_candidates, seen_mark, stamp, queries, cands);
     ClosestPoint best = img;
     int best_flips = now;
-    if (cands.size() > static_cast<size_t>(options.max_candidates))
-      cands.resize(static_cast<size_t>(options.max_candidates));
     for (const Candidate& c : cands) {
       const int fl = incident_flips(v, c.point, c.face, source, sf, images, tree, normals,
                                     best_flips, queries);
@@ -316,6 +346,214 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
 }
 
 }  // namespace
+
+JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, const Mesh& source,
+                                              const Mesh& target, const AabbTree& tree,
+                                              const Eigen::MatrixXd& target_normals,
+                                              std::vector<ClosestPoint>& images) {
+  const int nv = source.num_vertices();
+  if (static_cast<int>(images.size()) != nv)
+    throw AlgorithmError("relocate_corners_jointly: " + std::to_string(images.size()) +
+                         " images for " + std::to_string(nv) + " source vertices");
+  if (options.joint_candidates < 1 || options.joint_triple_candidates < 0 ||
+      options.joint_sweeps < 0 || options.joint_max_faces < 0)
+    throw UsageError(
+        "relocate_corners_jointly: invalid options (need joint_candidates >= 1, "
+        "joint_triple_candidates >= 0, joint_sweeps >= 0, joint_max_faces >= 0)");
+  JointRelocationStats st;
+  const int nf = source.num_faces();
+  // Zero-area images count as bad here (a move must not create one), as in relocate.
+  auto bad = [&](int f) {
+    Eigen::Vector3d q[3];
+    for (int k = 0; k < 3; ++k) q[k] = images[static_cast<size_t>(source.F(f, k))].point;
+    ++st.queries;
+    return (q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
+           image_triangle_flipped(tree, target_normals, q[0], q[1], q[2],
+                                  images[static_cast<size_t>(source.F(f, 0))].face);
+  };
+  std::vector<char> flags;
+  count_flipped_images(source.F, images, tree, target_normals, &flags);
+  std::vector<int> flipped;
+  for (int f = 0; f < nf; ++f)
+    if (flags[static_cast<size_t>(f)]) flipped.push_back(f);
+  st.flipped_before = static_cast<int>(flipped.size());
+  st.flipped_after = st.flipped_before;
+  if (flipped.empty() || options.joint_sweeps == 0 ||
+      st.flipped_before > options.joint_max_faces)
+    return st;
+  EdgeWeights w = mean_value_weights(source.V, source.F);
+  normalize_rows(w);
+  const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
+  double target_edge = mean_edge_length(target);
+  if (!(target_edge > 0)) target_edge = 1.0;
+  std::vector<int> seen_mark(static_cast<size_t>(target.num_faces()), -1);
+  int stamp = 0;
+  std::vector<Candidate> cands[3];
+  std::vector<int> around;
+  for (int sweep = 0; sweep < options.joint_sweeps; ++sweep) {
+    bool improved = false;
+    for (int f : flipped) {
+      const int corner[3] = {source.F(f, 0), source.F(f, 1), source.F(f, 2)};
+      around.clear();
+      for (int v : corner) sf.each(v, [&](int g) { around.push_back(g); });
+      std::sort(around.begin(), around.end());
+      around.erase(std::unique(around.begin(), around.end()), around.end());
+      // The flipped face first: it is the likeliest to stay bad, and counting stops early.
+      std::iter_swap(around.begin(), std::find(around.begin(), around.end(), f));
+      // Bad faces among `around`, counting stopped at `limit`.
+      auto count = [&](int limit) {
+        int n = 0;
+        for (int g : around) {
+          if (n >= limit) break;
+          n += bad(g) ? 1 : 0;
+        }
+        return n;
+      };
+      const int now = count(std::numeric_limits<int>::max());
+      if (now == 0) continue;
+      // The corners and their neighbours may move; `region`: the faces around any of them.
+      std::vector<int> free_verts(corner, corner + 3);
+      for (int v : corner)
+        for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
+             ++e)
+          free_verts.push_back(w.neighbor[static_cast<size_t>(e)]);
+      std::sort(free_verts.begin(), free_verts.end());
+      free_verts.erase(std::unique(free_verts.begin(), free_verts.end()), free_verts.end());
+      std::vector<int> region;
+      for (int v : free_verts) sf.each(v, [&](int g) { region.push_back(g); });
+      std::sort(region.begin(), region.end());
+      region.erase(std::unique(region.begin(), region.end()), region.end());
+      auto region_bad = [&] {
+        int n = 0;
+        for (int g : region) n += bad(g) ? 1 : 0;
+        return n;
+      };
+      std::vector<ClosestPoint> saved;
+      for (int v : free_verts) saved.push_back(images[static_cast<size_t>(v)]);
+      const int region_before = region_bad();
+      auto mv_average = [&](int v) {
+        Eigen::Vector3d a = Eigen::Vector3d::Zero();
+        for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
+             ++e)
+          a += w.weight[static_cast<size_t>(e)] *
+               images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+        return a;
+      };
+      bool fixed = false;
+      for (int round = 0; round <= options.joint_plateau_rounds && !fixed; ++round) {
+        if (round > 0) {
+          // Plateau moves: each free vertex goes to the candidate nearest its average among those
+          // that do not add a bad face around it.
+          for (int v : free_verts) {
+            const Eigen::Vector3d a = mv_average(v);
+            std::vector<Candidate> cv;
+            relocation_candidates(options, v, a, target, tf, w, tree, images, target_edge,
+                                  options.joint_candidates, seen_mark, stamp, &st.queries, cv,
+                                  true);
+            ClosestPoint& img = images[static_cast<size_t>(v)];
+            const int here = incident_flips(v, img.point, img.face, source, sf, images, tree,
+                                            target_normals, std::numeric_limits<int>::max(),
+                                            &st.queries);
+            const double here_cost = (img.point - a).squaredNorm();
+            for (const Candidate& c : cv) {
+              if (!(c.dist < here_cost)) break;
+              if (incident_flips(v, c.point, c.face, source, sf, images, tree, target_normals,
+                                 here + 1, &st.queries) <= here) {
+                img.face = c.face;
+                img.bary = c.bary;
+                img.point = c.point;
+                img.sq_distance = 0.0;
+                break;
+              }
+            }
+          }
+        }
+        const int cur = count(std::numeric_limits<int>::max());
+        if (cur == 0) {
+          fixed = true;
+          break;
+        }
+        Eigen::Vector3d avg[3];
+        for (int c = 0; c < 3; ++c) {
+          avg[c] = mv_average(corner[c]);
+          relocation_candidates(options, corner[c], avg[c], target, tf, w, tree, images,
+                                target_edge, options.joint_candidates, seen_mark, stamp,
+                                &st.queries, cands[c], true);
+        }
+        const ClosestPoint keep[3] = {images[static_cast<size_t>(corner[0])],
+                                      images[static_cast<size_t>(corner[1])],
+                                      images[static_cast<size_t>(corner[2])]};
+        auto place = [&](int c, const Candidate& k) {
+          ClosestPoint& img = images[static_cast<size_t>(corner[c])];
+          img.face = k.face;
+          img.bary = k.bary;
+          img.point = k.point;
+          img.sq_distance = 0.0;
+        };
+        // The best assignment: fewest bad faces, then the least sum of squared distances to the
+        // averages; index -1 keeps the corner's image.
+        int best = cur, best_idx[3] = {-1, -1, -1};
+        double best_cost = std::numeric_limits<double>::infinity();
+        auto consider = [&](const int idx[3]) {
+          double cost = 0;
+          for (int c = 0; c < 3; ++c)
+            cost += idx[c] < 0 ? (keep[c].point - avg[c]).squaredNorm()
+                               : cands[c][static_cast<size_t>(idx[c])].dist;
+          for (int c = 0; c < 3; ++c)
+            if (idx[c] >= 0) place(c, cands[c][static_cast<size_t>(idx[c])]);
+          // Until something beats the current count, a tie is worthless: stop counting at it.
+          const int n = count(best < cur ? best + 1 : best);
+          for (int c = 0; c < 3; ++c) images[static_cast<size_t>(corner[c])] = keep[c];
+          if (n < best || (n == best && best < cur && cost < best_cost)) {
+            best = n;
+            best_cost = cost;
+            std::copy(idx, idx + 3, best_idx);
+          }
+        };
+        for (int c = 0; c < 3; ++c) {  // pairs (c, c + 1)
+          const int d = (c + 1) % 3;
+          for (int i = 0; i < static_cast<int>(cands[c].size()); ++i)
+            for (int j = 0; j < static_cast<int>(cands[d].size()); ++j) {
+              int idx[3] = {-1, -1, -1};
+              idx[c] = i;
+              idx[d] = j;
+              consider(idx);
+            }
+        }
+        const int k3 = options.joint_triple_candidates;
+        for (int i = 0; i < std::min(k3, static_cast<int>(cands[0].size())); ++i)
+          for (int j = 0; j < std::min(k3, static_cast<int>(cands[1].size())); ++j)
+            for (int k = 0; k < std::min(k3, static_cast<int>(cands[2].size())); ++k) {
+              const int idx[3] = {i, j, k};
+              consider(idx);
+            }
+        for (int c = 0; c < 3; ++c)
+          if (best_idx[c] >= 0) place(c, cands[c][static_cast<size_t>(best_idx[c])]);
+        if (best == 0) fixed = true;
+      }
+      const int region_after = region_bad();
+      if (region_after < region_before) {
+        for (size_t i = 0; i < free_verts.size(); ++i) {
+          const ClosestPoint& o = saved[i];
+          const ClosestPoint& c = images[static_cast<size_t>(free_verts[i])];
+          if (o.face != c.face || o.point != c.point) ++st.moves;
+        }
+        improved = true;
+      } else {
+        for (size_t i = 0; i < free_verts.size(); ++i)
+          images[static_cast<size_t>(free_verts[i])] = saved[i];
+      }
+    }
+    // The new list of bad faces (a move may also have cleared faces next to the one it fixed).
+    count_flipped_images(source.F, images, tree, target_normals, &flags);
+    flipped.clear();
+    for (int f = 0; f < nf; ++f)
+      if (flags[static_cast<size_t>(f)]) flipped.push_back(f);
+    st.flipped_after = static_cast<int>(flipped.size());
+    if (!improved || flipped.empty()) break;
+  }
+  return st;
+}
 
 UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                            const AabbTree& tree, const Eigen::MatrixXd& target_normals,

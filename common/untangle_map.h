@@ -64,6 +64,19 @@ struct UntangleOptions {
   /// the first pass (with more, a pass costs much and rarely helps: david0->david1 has 2.2 %
   /// left, and repeating took its reproject from 12.0 to 33.4 s).
   double repeat_max_fraction = 0.01;
+  /// Joint relocation (relocate_corners_jointly): candidates per corner of a flipped face for
+  /// the moves of two corners together ...
+  int joint_candidates = 16;
+  /// ... and for the moves of all three.
+  int joint_triple_candidates = 8;
+  /// Rounds of plateau moves of the corners' neighbours (toward their averages, adding no bad
+  /// face) between joint searches, while the face stays flipped.
+  int joint_plateau_rounds = 4;
+  /// Sweeps over the flipped faces (0: off); they stop when a sweep fixes none.
+  int joint_sweeps = 3;
+  /// Not run on maps with more flipped faces than this (a last resort for a few stubborn
+  /// folds: 10-30 ms each on the CGAL example pairs).
+  int joint_max_faces = 200;
 };
 
 struct UntangleStats {
@@ -76,6 +89,31 @@ struct UntangleStats {
   bool budget_exhausted = false;  ///< stopped because UntangleOptions::query_budget was spent
   int passes = 0;                 ///< passes run (see UntangleOptions::repeats)
 };
+
+struct JointRelocationStats {
+  int flipped_before = 0;  ///< flipped image triangles before (the evaluation's count)
+  int flipped_after = 0;   ///< ... after
+  int moves = 0;           ///< vertex moves accepted
+  long long queries = 0;   ///< flip tests and closest-point queries spent
+};
+
+/// Last resort for the flipped image triangles the untangling leaves, where no single corner can
+/// move to unfold a triangle (two corners whose images swapped places; a triangle wrapped around
+/// a sharp crease): for each flipped face, its corners are moved two at a time, then all three,
+/// among their relocation candidates (as in the relocation rounds, plus the target's own
+/// corners and edge midpoints), and the assignment leaving the fewest bad (flipped or zero-area)
+/// image triangles around the corners is taken, ties going to the one nearest the corners'
+/// mean-value averages. While the face stays flipped, the corners' neighbours then move toward
+/// their own averages where that adds no bad triangle around them, and the joint search runs
+/// again (joint_plateau_rounds times). The face's neighbourhood keeps the result only if it has
+/// fewer bad triangles than before, so the step never increases them. CGAL example pairs:
+/// cow->bull 10 -> 6 flipped, triceratops->diplodocus 9 -> 8, homer->man 28 -> 20, camel->cow
+/// 28 -> 19; the tosca horse's ear-tip folds (1-2) stay.
+/// Arguments as for untangle_map.
+JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, const Mesh& source,
+                                              const Mesh& target, const AabbTree& tree,
+                                              const Eigen::MatrixXd& target_normals,
+                                              std::vector<ClosestPoint>& images);
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh
 /// and tree its AABB tree; target_normals: #F(target) by 3 unit face normals; images: one point

@@ -233,3 +233,50 @@ TEST(ChartUntangle, BadOptionsAndCountsAreRefused) {
   const ChartUntangleStats st = untangle_in_charts(ChartUntangleOptions(), m, m, tree, n, img);
   EXPECT_EQ(st.moved_vertices, 0) << "a fold-free map must be left alone";
 }
+
+TEST(JointRelocation, SwappedCornersAreSwappedBack) {
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
+  // Swap the images of two corners of a face: the faces around them turn over, and moving
+  // either corner alone cannot undo it (its true image is taken by the other).
+  const int f = m.num_faces() / 2, u = m.F(f, 0), v = m.F(f, 1);
+  std::swap(img[static_cast<size_t>(u)], img[static_cast<size_t>(v)]);
+  const int before = count_flipped_images(m.F, img, tree, n);
+  ASSERT_GT(before, 0) << "the swap should flip triangles";
+  UntangleOptions o;
+  const JointRelocationStats st = relocate_corners_jointly(o, m, m, tree, n, img);
+  EXPECT_EQ(st.flipped_before, before) << "the stats should count the input's flips";
+  EXPECT_EQ(st.flipped_after, 0) << "moving the two corners together should unfold the swap";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), 0) << "the returned map is still flipped";
+  EXPECT_GE(st.moves, 2) << "both swapped corners have to move";
+  double diag = (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm(), worst = 0;
+  for (int w = 0; w < m.num_vertices(); ++w)
+    worst = std::max(worst, (img[static_cast<size_t>(w)].point - m.V.row(w).transpose()).norm());
+  EXPECT_LT(worst / diag, 0.05) << "a repaired corner ended up far from its true image";
+}
+
+TEST(JointRelocation, NeverAddsFlipsAndLeavesFoldFreeMapsAlone) {
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
+  const std::vector<ClosestPoint> identity = img;
+  JointRelocationStats st = relocate_corners_jointly(UntangleOptions(), m, m, tree, n, img);
+  EXPECT_EQ(st.flipped_before, 0) << "the identity map has no flipped triangles";
+  EXPECT_EQ(st.moves, 0) << "a fold-free map must not be touched";
+  for (int v = 0; v < m.num_vertices(); ++v)
+    EXPECT_EQ(img[static_cast<size_t>(v)].point, identity[static_cast<size_t>(v)].point)
+        << "vertex " << v << " moved on a fold-free map";
+  // A badly tangled patch: whatever it manages, the count never goes up.
+  Eigen::Vector3d pc;
+  double edge = 0, r = 0;
+  mirror_patch(m, tree, n, img, &pc, &edge, &r);
+  const int before = count_flipped_images(m.F, img, tree, n);
+  ASSERT_GT(before, 0) << "the mirrored patch should flip triangles";
+  st = relocate_corners_jointly(UntangleOptions(), m, m, tree, n, img);
+  EXPECT_LE(st.flipped_after, before) << "joint relocation added flipped triangles";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), st.flipped_after)
+      << "the reported count disagrees with the map";
+  UntangleOptions bad;
+  bad.joint_candidates = 0;
+  EXPECT_THROW(relocate_corners_jointly(bad, m, m, tree, n, img), UsageError)
+      << "joint_candidates = 0 must be refused";
+}

@@ -44,6 +44,14 @@ int main(int argc, char** argv) {
                   "untangling passes at most, each from the last one's result, while flips drop");
   stage.add_param("--untangle-repeat-max-fraction", opt.untangle.repeat_max_fraction,
                   "repeat only when at most this fraction of triangles is still flipped");
+  stage.add_param("--joint-candidates", opt.untangle.joint_candidates,
+                  "last step: candidates per corner when two corners of a flipped triangle move together");
+  stage.add_param("--joint-triple-candidates", opt.untangle.joint_triple_candidates,
+                  "... per corner when all three move");
+  stage.add_param("--joint-sweeps", opt.untangle.joint_sweeps,
+                  "... sweeps over the flipped triangles (0: off)");
+  stage.add_param("--joint-max-faces", opt.untangle.joint_max_faces,
+                  "... skipped when more triangles than this are flipped");
   stage.add_param("--untangle-patience", opt.untangle.patience,
                   "stop after this many rounds without a new lowest flip count");
   stage.add_param("--chart-attempts", opt.untangle.chart.attempts,
@@ -84,6 +92,8 @@ int main(int argc, char** argv) {
                   "... conjugate-gradient iterations per solve with --refine-normal-weight");
   stage.add_param("--refine-max-bad-fraction", opt.refine.max_bad_fraction,
                   "... skipped when more of the untangled map's triangles are flipped");
+  stage.add_param("--refine-anderson", opt.refine.anderson,
+                  "... Anderson acceleration: earlier iterations mixed in (0: off)");
   stage.add_param("--refine-max-step", opt.refine.max_step,
                   "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
@@ -134,6 +144,11 @@ int main(int argc, char** argv) {
              std::to_string(r.untangle.relocated) + " relocations, " +
              std::to_string(r.untangle.passes) + " pass(es))" +
              (r.untangle.budget_exhausted ? ", work budget spent" : ""));
+    if (r.joint.flipped_before > 0)
+      log_info("reproject: joint relocation: " + std::to_string(r.joint.flipped_before) + " -> " +
+               std::to_string(r.joint.flipped_after) + " flipped image triangles, " +
+               std::to_string(r.joint.moves) + " vertex moves, " +
+               std::to_string(r.joint.queries) + " queries");
     Provenance prov("xparam-reproject", json(opt));
     prov.add_input("smoothed", smoothed_path);
     prov.add_input("target_mesh", tgt_path, T.sha256);
@@ -162,6 +177,10 @@ int main(int argc, char** argv) {
                                     {"max_move_edges", r.refine.max_move},
                                     {"jumps_not_taken", r.refine.rejected_jumps},
                                     {"moves_undone", r.refine.reverted}}},
+                                  {"joint_relocation",
+                                   {{"flipped_before", r.joint.flipped_before},
+                                    {"flipped_after", r.joint.flipped_after},
+                                    {"moves", r.joint.moves}}},
                                   {"untangle_rounds", r.untangle.rounds},
                                   {"untangle_passes", r.untangle.passes},
                                   {"untangle_moved_vertices", r.untangle.moved_vertices},

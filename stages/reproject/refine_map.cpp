@@ -264,7 +264,87 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   stats.energy_before = local_step(y);
   const VertexFaces adjacency(F, n);
   const TargetNeighbourhood nb(target);
+  // Projects the solve's positions x onto the target (cand) and undoes every move that turns a
+  // face bad (now: the faces' new states).
+  auto project_guarded = [&](const Eigen::MatrixXd& x, std::vector<ClosestPoint>& cand,
+                             std::vector<char>& now) {
+    if (!x.allFinite()) throw AlgorithmError("refine_map: the solve gave non-finite positions");
+    // Candidate images; a projection that jumps (to a touching surface) is not taken.
+    cand = images;
+    std::vector<int> rejected_chunk(static_cast<size_t>(chunk_count(n)), 0);
+    for_chunks(n, options.threads, [&](int b, int e, int chunk) {
+      for (int i = b; i < e; ++i) {
+        const ClosestPoint& img = images[static_cast<size_t>(i)];
+        const Eigen::Vector3d q = x.row(i).transpose();
+        const ClosestPoint c = closest_point_near(tree, nb, q, img.face);
+        if ((c.point - img.point).norm() > max_step) {
+          ++rejected_chunk[static_cast<size_t>(chunk)];
+          continue;
+        }
+        cand[static_cast<size_t>(i)] = c;
+      }
+    });
+    for (int r : rejected_chunk) stats.rejected_jumps += r;
+    // A face whose corners all keep their images keeps its state (the test is a function of
+    // the three images): it is not tested again.
+    auto unchanged = [&](int f) {
+      for (int k = 0; k < 3; ++k) {
+        const ClosestPoint& c = cand[static_cast<size_t>(F(f, k))];
+        const ClosestPoint& o = images[static_cast<size_t>(F(f, k))];
+        if (c.face != o.face || c.point != o.point) return false;
+      }
+      return true;
+    };
+    auto state_of = [&](int f) -> char {
+      if (unchanged(f)) return bad[static_cast<size_t>(f)];
+      return bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)])
+                 ? 1
+                 : 0;
+    };
+    // No new flipped or degenerate image triangle: the vertices of every face that turns bad
+    // keep their images, until no face turns bad (at worst every vertex keeps its image).
+    now.assign(static_cast<size_t>(nf), 0);
+    for_chunks(nf, options.threads, [&](int b, int e, int) {
+      for (int f = b; f < e; ++f) now[static_cast<size_t>(f)] = state_of(f);
+    });
+    std::vector<int> check;
+    for (int f = 0; f < nf; ++f)
+      if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
+    while (!check.empty()) {
+      std::vector<int> reverted;
+      for (int f : check)
+        if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)])
+          for (int k = 0; k < 3; ++k) {
+            const int v = F(f, k);
+            ClosestPoint& c = cand[static_cast<size_t>(v)];
+            const ClosestPoint& o = images[static_cast<size_t>(v)];
+            if (c.face != o.face || c.point != o.point) {
+              c = o;
+              reverted.push_back(v);
+            }
+          }
+      stats.reverted += static_cast<int>(reverted.size());
+      std::vector<int> faces;
+      for (int v : reverted) adjacency.each(v, [&](int f) { faces.push_back(f); });
+      std::sort(faces.begin(), faces.end());
+      faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
+      check.clear();
+      for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e, int) {
+        for (int k = b; k < e; ++k) {
+          const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
+          now[f] = state_of(static_cast<int>(f));
+        }
+      });
+      for (int f : faces)
+        if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
+      if (reverted.empty()) break;  // only faces whose corners all kept their images: bad before
+    }
+  };
   Eigen::MatrixXd rhs(n, 3);
+  double energy = stats.energy_before;
+  std::vector<Eigen::MatrixXd> dG, dF;
+  Eigen::MatrixXd g_prev, f_prev;
+  bool have_prev = false;
   for (int it = 0; it < options.iterations; ++it) {
     rhs.setZero();
     for (int f = 0; f < nf; ++f)
@@ -310,82 +390,67 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
         rz = rz_new;
       }
     }
-    if (!x.allFinite()) throw AlgorithmError("refine_map: the solve gave non-finite positions");
-    // Candidate images; a projection that jumps (to a touching surface) is not taken.
-    std::vector<ClosestPoint> cand = images;
-    std::vector<int> rejected_chunk(static_cast<size_t>(chunk_count(n)), 0);
-    for_chunks(n, options.threads, [&](int b, int e, int chunk) {
-      for (int i = b; i < e; ++i) {
-        const ClosestPoint& img = images[static_cast<size_t>(i)];
-        const Eigen::Vector3d q = x.row(i).transpose();
-        const ClosestPoint c = closest_point_near(tree, nb, q, img.face);
-        if ((c.point - img.point).norm() > max_step) {
-          ++rejected_chunk[static_cast<size_t>(chunk)];
-          continue;
+    // Anderson acceleration of the fixed-point iteration y -> solve(y) (Walker & Ni 2011; for
+    // local-global solvers, Peng et al. 2018): the next positions mix the last solves so the
+    // residuals' combination is least; kept only if the ARAP energy goes down.
+    bool mixed = false;
+    Eigen::MatrixXd x_plain;
+    if (options.anderson > 0) {
+      const Eigen::MatrixXd f = x - y;
+      if (have_prev) {
+        dG.push_back(x - g_prev);
+        dF.push_back(f - f_prev);
+        if (static_cast<int>(dG.size()) > options.anderson) {
+          dG.erase(dG.begin());
+          dF.erase(dF.begin());
         }
-        cand[static_cast<size_t>(i)] = c;
       }
-    });
-    for (int r : rejected_chunk) stats.rejected_jumps += r;
-    // A face whose corners all keep their images keeps its state (the test is a function of
-    // the three images): it is not tested again.
-    auto unchanged = [&](int f) {
-      for (int k = 0; k < 3; ++k) {
-        const ClosestPoint& c = cand[static_cast<size_t>(F(f, k))];
-        const ClosestPoint& o = images[static_cast<size_t>(F(f, k))];
-        if (c.face != o.face || c.point != o.point) return false;
-      }
-      return true;
-    };
-    auto state_of = [&](int f) -> char {
-      if (unchanged(f)) return bad[static_cast<size_t>(f)];
-      return bad_face(F, f, cand, min_area2, tree, target_normals, hint[static_cast<size_t>(f)])
-                 ? 1
-                 : 0;
-    };
-    // No new flipped or degenerate image triangle: the vertices of every face that turns bad
-    // keep their images, until no face turns bad (at worst every vertex keeps its image).
-    std::vector<char> now(static_cast<size_t>(nf), 0);
-    for_chunks(nf, options.threads, [&](int b, int e, int) {
-      for (int f = b; f < e; ++f) now[static_cast<size_t>(f)] = state_of(f);
-    });
-    std::vector<int> check;
-    for (int f = 0; f < nf; ++f)
-      if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
-    while (!check.empty()) {
-      std::vector<int> reverted;
-      for (int f : check)
-        if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)])
-          for (int k = 0; k < 3; ++k) {
-            const int v = F(f, k);
-            ClosestPoint& c = cand[static_cast<size_t>(v)];
-            const ClosestPoint& o = images[static_cast<size_t>(v)];
-            if (c.face != o.face || c.point != o.point) {
-              c = o;
-              reverted.push_back(v);
-            }
-          }
-      stats.reverted += static_cast<int>(reverted.size());
-      std::vector<int> faces;
-      for (int v : reverted) adjacency.each(v, [&](int f) { faces.push_back(f); });
-      std::sort(faces.begin(), faces.end());
-      faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
-      check.clear();
-      for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e, int) {
-        for (int k = b; k < e; ++k) {
-          const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
-          now[f] = state_of(static_cast<int>(f));
+      g_prev = x;
+      f_prev = f;
+      have_prev = true;
+      const int m = static_cast<int>(dF.size());
+      if (m > 0) {
+        Eigen::MatrixXd M(m, m);
+        Eigen::VectorXd b(m);
+        for (int a = 0; a < m; ++a) {
+          b(a) = (dF[static_cast<size_t>(a)].array() * f.array()).sum();
+          for (int c = 0; c <= a; ++c)
+            M(a, c) = M(c, a) =
+                (dF[static_cast<size_t>(a)].array() * dF[static_cast<size_t>(c)].array()).sum();
         }
-      });
-      for (int f : faces)
-        if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
-      if (reverted.empty()) break;  // only faces whose corners all kept their images: bad before
+        M.diagonal().array() += 1e-10 * (M.diagonal().maxCoeff() + 1e-300);
+        const Eigen::VectorXd theta = M.ldlt().solve(b);
+        if (theta.allFinite()) {
+          x_plain = x;
+          for (int a = 0; a < m; ++a) x -= theta(a) * dG[static_cast<size_t>(a)];
+          mixed = true;
+        }
+      }
     }
+    std::vector<ClosestPoint> cand;
+    std::vector<char> now;
+    project_guarded(x, cand, now);
+    std::vector<ClosestPoint> old_images = images;
     images.swap(cand);
     bad.swap(now);
     for (int i = 0; i < n; ++i) y.row(i) = images[static_cast<size_t>(i)].point.transpose();
+    double en = local_step(y);
+    if (mixed && !(en < energy)) {
+      // The mixed step raised the energy: take the plain one and restart the history.
+      images.swap(old_images);
+      bad.swap(now);
+      project_guarded(x_plain, cand, now);
+      images.swap(cand);
+      bad.swap(now);
+      for (int i = 0; i < n; ++i) y.row(i) = images[static_cast<size_t>(i)].point.transpose();
+      en = local_step(y);
+      dG.clear();
+      dF.clear();
+      have_prev = false;
+      ++stats.anderson_rejected;
+    }
+    energy = en;
     stats.iterations = it + 1;
-    const double en = local_step(y);
     stats.energy_after = en;
   }
   for (char b : bad) stats.bad_after += b;

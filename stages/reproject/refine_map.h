@@ -60,6 +60,8 @@ struct RefineOptions {
   /// the untangling; refining it anyway made its reproject 10.0 -> 13.6 s, median of 3, for a
   /// 2.7 % lower ARAP energy and 1719 -> 1714 flipped triangles).
   double max_bad_fraction = 0.01;
+  /// Anderson acceleration: the number of earlier iterations mixed in (0: plain iterations).
+  int anderson = 0;
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
   /// 0: all cores (the result does not depend on it). Not a parameter of xparam-reproject:
@@ -77,6 +79,7 @@ struct RefineStats {
   int reverted = 0;        ///< moves undone because they flipped a triangle (over all iterations)
   int bad_before = 0;      ///< flipped or zero-area image triangles of the input
   int bad_after = 0;       ///< ... of the output (never more than bad_before)
+  int anderson_rejected = 0;  ///< accelerated steps replaced by plain ones (energy went up)
   bool skipped = false;    ///< not run: more than max_bad_fraction were bad (energies left 0)
 };
 

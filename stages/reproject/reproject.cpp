@@ -49,6 +49,10 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
       r.untangle.flipped_after = now;
     }
   }
+  if (options.untangle.max_rounds > 0 && r.untangle.flipped_after > 0) {
+    r.joint = relocate_corners_jointly(options.untangle, source, target, tree, normals, cps);
+    r.untangle.flipped_after = r.joint.flipped_after;
+  }
   const int n = static_cast<int>(positions.rows());
   r.map.target_face.resize(static_cast<size_t>(n));
   r.map.bary.resize(static_cast<size_t>(n));

@@ -29,6 +29,7 @@ struct ReprojectResult {
   RefineStats refine;
   int refine_flipped_exact = -1;  ///< flipped image triangles after the refinement (-1: not run)
   UntangleStats untangle;
+  JointRelocationStats joint;  ///< the last step, on what untangling and refinement leave
 };
 
 /// positions: #Vs by 3 deformed source vertices; source: the source mesh (#Vs vertices; its
@@ -45,9 +46,10 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ChartUntangleOptions, attempts, rings, ring_s
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, grow_every, max_rings,
                                    passes, search_rings, max_search_rings, fine_candidates,
                                    max_candidates, query_budget, min_query_budget, patience,
-                                   repeats, repeat_max_fraction)
+                                   repeats, repeat_max_fraction, joint_candidates,
+                                   joint_triple_candidates, joint_plateau_rounds, joint_sweeps, joint_max_faces)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RefineOptions, iterations, surface_weight, normal_weight,
-                                   cg_iterations, max_bad_fraction, max_step)
+                                   cg_iterations, max_bad_fraction, anderson, max_step)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, refine)
 
 }  // namespace xparam
