@@ -43,8 +43,8 @@ void relocation_candidates(const UntangleOptions& options, int v, const Eigen::V
   int deg = 0;
   for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
        ++e, ++deg)
-    reach += (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point)
-                 .norm();
+    reach +=
+        (images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point - img.point).norm();
   const int rings =
       std::max(options.search_rings,
                std::min(options.max_search_rings,
@@ -378,8 +378,7 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
     if (flags[static_cast<size_t>(f)]) flipped.push_back(f);
   st.flipped_before = static_cast<int>(flipped.size());
   st.flipped_after = st.flipped_before;
-  if (flipped.empty() || options.joint_sweeps == 0 ||
-      st.flipped_before > options.joint_max_faces)
+  if (flipped.empty() || options.joint_sweeps == 0 || st.flipped_before > options.joint_max_faces)
     return st;
   EdgeWeights w = mean_value_weights(source.V, source.F);
   normalize_rows(w);
@@ -451,9 +450,9 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
                                   options.joint_candidates, seen_mark, stamp, &st.queries, cv,
                                   true);
             ClosestPoint& img = images[static_cast<size_t>(v)];
-            const int here = incident_flips(v, img.point, img.face, source, sf, images, tree,
-                                            target_normals, std::numeric_limits<int>::max(),
-                                            &st.queries);
+            const int here =
+                incident_flips(v, img.point, img.face, source, sf, images, tree, target_normals,
+                               std::numeric_limits<int>::max(), &st.queries);
             const double here_cost = (img.point - a).squaredNorm();
             for (const Candidate& c : cv) {
               if (!(c.dist < here_cost)) break;

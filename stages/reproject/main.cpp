@@ -44,8 +44,9 @@ int main(int argc, char** argv) {
                   "untangling passes at most, each from the last one's result, while flips drop");
   stage.add_param("--untangle-repeat-max-fraction", opt.untangle.repeat_max_fraction,
                   "repeat only when at most this fraction of triangles is still flipped");
-  stage.add_param("--joint-candidates", opt.untangle.joint_candidates,
-                  "last step: candidates per corner when two corners of a flipped triangle move together");
+  stage.add_param(
+      "--joint-candidates", opt.untangle.joint_candidates,
+      "last step: candidates per corner when two corners of a flipped triangle move together");
   stage.add_param("--joint-triple-candidates", opt.untangle.joint_triple_candidates,
                   "... per corner when all three move");
   stage.add_param("--joint-sweeps", opt.untangle.joint_sweeps,
@@ -147,8 +148,8 @@ int main(int argc, char** argv) {
     if (r.joint.flipped_before > 0)
       log_info("reproject: joint relocation: " + std::to_string(r.joint.flipped_before) + " -> " +
                std::to_string(r.joint.flipped_after) + " flipped image triangles, " +
-               std::to_string(r.joint.moves) + " vertex moves, " +
-               std::to_string(r.joint.queries) + " queries");
+               std::to_string(r.joint.moves) + " vertex moves, " + std::to_string(r.joint.queries) +
+               " queries");
     Provenance prov("xparam-reproject", json(opt));
     prov.add_input("smoothed", smoothed_path);
     prov.add_input("target_mesh", tgt_path, T.sha256);

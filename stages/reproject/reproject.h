@@ -47,7 +47,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, gr
                                    passes, search_rings, max_search_rings, fine_candidates,
                                    max_candidates, query_budget, min_query_budget, patience,
                                    repeats, repeat_max_fraction, joint_candidates,
-                                   joint_triple_candidates, joint_plateau_rounds, joint_sweeps, joint_max_faces)
+                                   joint_triple_candidates, joint_plateau_rounds, joint_sweeps,
+                                   joint_max_faces)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RefineOptions, iterations, surface_weight, normal_weight,
                                    cg_iterations, max_bad_fraction, anderson, max_step)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, refine)
