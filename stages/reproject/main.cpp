@@ -49,6 +49,8 @@ int main(int argc, char** argv) {
       "last step: candidates per corner when two corners of a flipped triangle move together");
   stage.add_param("--joint-triple-candidates", opt.untangle.joint_triple_candidates,
                   "... per corner when all three move");
+  stage.add_param("--joint-plateau-rounds", opt.untangle.joint_plateau_rounds,
+                  "... rounds of moving the corners' neighbours between joint searches");
   stage.add_param("--joint-sweeps", opt.untangle.joint_sweeps,
                   "... sweeps over the flipped triangles (0: off)");
   stage.add_param("--joint-max-faces", opt.untangle.joint_max_faces,

@@ -60,7 +60,12 @@ struct RefineOptions {
   /// the untangling; refining it anyway made its reproject 10.0 -> 13.6 s, median of 3, for a
   /// 2.7 % lower ARAP energy and 1719 -> 1714 flipped triangles).
   double max_bad_fraction = 0.01;
-  /// Anderson acceleration: the number of earlier iterations mixed in (0: plain iterations).
+  /// Anderson acceleration (Walker & Ni 2011) of the iteration images -> solve: the number of
+  /// earlier iterations mixed in (0: plain iterations). A mixed step is kept only if the ARAP
+  /// energy drops (otherwise the plain one is taken and the history restarts). Measured: m = 5
+  /// reaches the plain 15 iterations' energy in 7 and, with 10 iterations, about their accuracy
+  /// for ~10 % less reproject time on the horse; the error keeps falling with more iterations
+  /// either way, so it is off by default.
   int anderson = 0;
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
