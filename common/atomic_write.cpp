@@ -80,11 +80,22 @@ std::string read_file(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw InvalidInputError(path, "file does not exist");
   if (std::filesystem::is_directory(path, ec)) throw InvalidInputError(path, "is a directory");
-  std::ifstream in(path, std::ios::binary);
+  std::FILE* in = std::fopen(path.c_str(), "rb");
   if (!in) throw InvalidInputError(path, "cannot open file for reading");
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
+  // One read into a string of the file's size (a stream copy through rdbuf() cost as much as
+  // parsing a 5 MB JSON document), then whatever is left if the size was unknown or grew.
+  std::string text;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > 0) {
+    text.resize(static_cast<size_t>(size));
+    text.resize(std::fread(&text[0], 1, text.size(), in));
+  }
+  char buffer[1 << 16];
+  for (size_t got; (got = std::fread(buffer, 1, sizeof buffer, in)) > 0;) text.append(buffer, got);
+  const bool failed = std::ferror(in) != 0;
+  std::fclose(in);
+  if (failed) throw InvalidInputError(path, "read error");
+  return text;
 }
 
 }  // namespace xparam

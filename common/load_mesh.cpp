@@ -2,11 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <numeric>
 #include <queue>
 #include <sstream>
-#include <unordered_map>
 
 #include "common/errors.h"
 #include "common/log.h"
@@ -22,27 +20,44 @@ uint64_t edge_key(int a, int b) {
   return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b);
 }
 
-struct EdgeFaces {
-  int faces[2] = {-1, -1};
-  int count = 0;
-};
-
-std::unordered_map<uint64_t, EdgeFaces> build_edge_map(const std::vector<Tri>& tris,
-                                                       const std::string& name) {
-  std::unordered_map<uint64_t, EdgeFaces> em;
-  em.reserve(tris.size() * 2);
+// The face across every face side: across[3 f + k] is the other face on edge (t[k], t[k+1])
+// of face f, -1 on a boundary edge. Throws if an edge is shared by 3 or more faces, naming the
+// first face side (in face order) that makes an edge's third use, as a scan in face order would.
+// Sorting the face sides by edge replaces a hash map (the loader's largest cost on 20k-vertex
+// meshes).
+std::vector<int> faces_across_edges(const std::vector<Tri>& tris, const std::string& name,
+                                    size_t* edge_count) {
+  const size_t n = tris.size() * 3;
+  std::vector<std::pair<uint64_t, int>> sides(n);  // (edge key, 3 f + k)
   for (size_t f = 0; f < tris.size(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      auto& e = em[edge_key(tris[f][k], tris[f][(k + 1) % 3])];
-      if (e.count < 2) e.faces[e.count] = static_cast<int>(f);
-      ++e.count;
-      if (e.count == 3) {
-        throw InvalidInputError(name, "non-manifold edge (" + std::to_string(tris[f][k]) + ", " +
-                                          std::to_string(tris[f][(k + 1) % 3]) +
-                                          ") is shared by 3 or more faces");
-      }
+    for (int k = 0; k < 3; ++k)
+      sides[3 * f + static_cast<size_t>(k)] = {edge_key(tris[f][k], tris[f][(k + 1) % 3]),
+                                               static_cast<int>(3 * f) + k};
+  std::sort(sides.begin(), sides.end());
+  std::vector<int> across(n, -1);
+  int worst = -1;  // the earliest face side that is an edge's third use
+  size_t edges = 0;
+  for (size_t i = 0; i < n;) {
+    size_t j = i + 1;
+    while (j < n && sides[j].first == sides[i].first) ++j;
+    ++edges;
+    if (j - i == 2) {
+      across[static_cast<size_t>(sides[i].second)] = sides[i + 1].second / 3;
+      across[static_cast<size_t>(sides[i + 1].second)] = sides[i].second / 3;
+    } else if (j - i >= 3) {
+      if (worst < 0 || sides[i + 2].second < worst) worst = sides[i + 2].second;
     }
-  return em;
+    i = j;
+  }
+  if (worst >= 0) {
+    const Tri& t = tris[static_cast<size_t>(worst / 3)];
+    const int k = worst % 3;
+    throw InvalidInputError(name, "non-manifold edge (" + std::to_string(t[k]) + ", " +
+                                      std::to_string(t[(k + 1) % 3]) +
+                                      ") is shared by 3 or more faces");
+  }
+  if (edge_count) *edge_count = edges;
+  return across;
 }
 
 // True if face f traverses the directed edge a->b.
@@ -113,9 +128,15 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
         throw InvalidInputError(name, "face " + std::to_string(f) + " references vertex " +
                                           std::to_string(v) + ", out of range 0.." +
                                           std::to_string(nv - 1));
-    std::vector<int> sorted(face);
-    std::sort(sorted.begin(), sorted.end());
-    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end())
+    bool repeated = false;
+    if (face.size() == 3) {
+      repeated = face[0] == face[1] || face[1] == face[2] || face[0] == face[2];
+    } else {
+      std::vector<int> sorted(face);
+      std::sort(sorted.begin(), sorted.end());
+      repeated = std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end();
+    }
+    if (repeated)
       throw InvalidInputError(name, "face " + std::to_string(f) +
                                         " is degenerate (uses a vertex twice)");
     if (face.size() > 3) {
@@ -129,17 +150,29 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
       tris.push_back({face[0], face[1], face[2]});
     }
   }
-  // Duplicate faces (same vertex set).
+  // Duplicate faces (same vertex set): the first face (in order) whose set an earlier face has.
   {
-    std::map<Tri, int> seen;
+    std::vector<std::pair<Tri, int>> keyed(tris.size());
     for (size_t f = 0; f < tris.size(); ++f) {
-      Tri s = tris[f];
-      std::sort(s.begin(), s.end());
-      auto [it, inserted] = seen.emplace(s, static_cast<int>(f));
-      if (!inserted)
-        throw InvalidInputError(name, "faces " + std::to_string(it->second) + " and " +
-                                          std::to_string(f) + " are duplicates");
+      Tri t = tris[f];
+      std::sort(t.begin(), t.end());
+      keyed[f] = {t, static_cast<int>(f)};
     }
+    std::sort(keyed.begin(), keyed.end());
+    int first = -1, second = -1;
+    for (size_t r = 0; r < keyed.size();) {
+      size_t e = r + 1;
+      while (e < keyed.size() && keyed[e].first == keyed[r].first) ++e;
+      // A run of equal sets, sorted by face: its second face is the first to repeat it.
+      if (e - r >= 2 && (second < 0 || keyed[r + 1].second < second)) {
+        first = keyed[r].second;
+        second = keyed[r + 1].second;
+      }
+      r = e;
+    }
+    if (second >= 0)
+      throw InvalidInputError(name, "faces " + std::to_string(first) + " and " +
+                                        std::to_string(second) + " are duplicates");
   }
   // Unreferenced vertices.
   {
@@ -154,20 +187,30 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
                                         " unreferenced vertices (first: " + join_ints(unused, 4) +
                                         ")");
   }
-  auto em = build_edge_map(tris, name);
+  size_t edge_count = 0;
+  std::vector<int> across = faces_across_edges(tris, name, &edge_count);
 
   // Non-manifold vertices: the faces around a vertex must form one fan.
   {
-    std::vector<std::vector<int>> vf(static_cast<size_t>(nv));
-    for (int f = 0; f < static_cast<int>(tris.size()); ++f)
-      for (int v : tris[static_cast<size_t>(f)]) vf[static_cast<size_t>(v)].push_back(f);
+    // The faces around every vertex, in compressed rows (ascending faces).
+    std::vector<int> offset(static_cast<size_t>(nv) + 1, 0), vf(tris.size() * 3);
+    for (const Tri& t : tris)
+      for (int v : t) ++offset[static_cast<size_t>(v) + 1];
+    for (int v = 0; v < nv; ++v) offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
+    {
+      std::vector<int> at(offset.begin(), offset.end() - 1);
+      for (int f = 0; f < static_cast<int>(tris.size()); ++f)
+        for (int v : tris[static_cast<size_t>(f)]) vf[static_cast<size_t>(at[static_cast<size_t>(v)]++)] = f;
+    }
     std::vector<std::pair<int, int>> others;
+    std::vector<int> parent;
     for (int v = 0; v < nv; ++v) {
-      const auto& fs = vf[static_cast<size_t>(v)];
+      const int* fs = vf.data() + offset[static_cast<size_t>(v)];
+      const size_t deg = static_cast<size_t>(offset[static_cast<size_t>(v) + 1] - offset[static_cast<size_t>(v)]);
       // Union faces that share an edge through v, i.e. another common vertex besides v
       // (faces are distinct and non-degenerate by now): linear in the degree of v, so a vertex
       // in thousands of faces does not cost millions of comparisons.
-      std::vector<int> parent(fs.size());
+      parent.resize(deg);
       std::iota(parent.begin(), parent.end(), 0);
       auto find = [&](int x) {
         while (parent[static_cast<size_t>(x)] != x) {
@@ -178,7 +221,7 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
         return x;
       };
       others.clear();  // (other vertex, local face index), sorted: equal neighbours adjacent
-      for (size_t i = 0; i < fs.size(); ++i)
+      for (size_t i = 0; i < deg; ++i)
         for (int x : tris[static_cast<size_t>(fs[i])])
           if (x != v) others.emplace_back(x, static_cast<int>(i));
       std::sort(others.begin(), others.end());
@@ -186,7 +229,7 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
         if (others[k].first == others[k - 1].first)
           parent[static_cast<size_t>(find(others[k].second))] = find(others[k - 1].second);
       int roots = 0;
-      for (size_t i = 0; i < fs.size(); ++i)
+      for (size_t i = 0; i < deg; ++i)
         if (find(static_cast<int>(i)) == static_cast<int>(i)) ++roots;
       if (roots > 1)
         throw InvalidInputError(name, "non-manifold vertex " + std::to_string(v) + " (" +
@@ -210,9 +253,8 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
       const Tri& t = tris[static_cast<size_t>(f)];
       for (int k = 0; k < 3; ++k) {
         int a = t[k], b = t[(k + 1) % 3];
-        const EdgeFaces& e = em[edge_key(a, b)];
-        if (e.count != 2) continue;
-        int g = e.faces[0] == f ? e.faces[1] : e.faces[0];
+        const int g = across[static_cast<size_t>(3 * f + k)];
+        if (g < 0) continue;
         // Consistent when g traverses b->a.
         bool consistent = has_directed(tris[static_cast<size_t>(g)], b, a);
         if (comp[static_cast<size_t>(g)] < 0) {
@@ -223,6 +265,8 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
                                                 std::to_string(g) +
                                                 " are wound inconsistently");
             std::swap(tris[static_cast<size_t>(g)][1], tris[static_cast<size_t>(g)][2]);
+            // Its sides (0 1, 1 2, 2 0) are now (0 2, 2 1, 1 0): sides 0 and 2 trade places.
+            std::swap(across[3 * static_cast<size_t>(g)], across[3 * static_cast<size_t>(g) + 2]);
             flipped[static_cast<size_t>(g)] ^= 1;
           }
           q.push(g);
@@ -243,29 +287,25 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
                                       "); expected one");
   }
 
-  // Boundary loops.
-  std::unordered_map<int, int> next_on_boundary;  // directed boundary edge a->b (face side)
-  for (const auto& t : tris)
-    for (int k = 0; k < 3; ++k) {
-      int a = t[k], b = t[(k + 1) % 3];
-      if (em[edge_key(a, b)].count == 1) next_on_boundary[b] = a;  // hole traversed b->a
-    }
+  // Boundary loops: next_on_boundary[b] = a for the boundary edge a->b of a face (the hole runs
+  // b->a; a manifold vertex has at most one).
+  std::vector<int> next_on_boundary(static_cast<size_t>(nv), -1);
+  for (size_t f = 0; f < tris.size(); ++f)
+    for (int k = 0; k < 3; ++k)
+      if (across[3 * f + static_cast<size_t>(k)] < 0)
+        next_on_boundary[static_cast<size_t>(tris[f][(k + 1) % 3])] = tris[f][k];
   std::vector<std::vector<int>> loops;
   {
-    std::vector<int> starts;
-    for (auto& kv : next_on_boundary) starts.push_back(kv.first);
-    std::sort(starts.begin(), starts.end());
-    std::unordered_map<int, char> done;
-    for (int s : starts) {
-      if (done[s]) continue;
+    std::vector<char> done(static_cast<size_t>(nv), 0);
+    for (int s = 0; s < nv; ++s) {
+      if (next_on_boundary[static_cast<size_t>(s)] < 0 || done[static_cast<size_t>(s)]) continue;
       std::vector<int> loop;
       int v = s;
-      while (!done[v]) {
-        done[v] = 1;
+      while (!done[static_cast<size_t>(v)]) {
+        done[static_cast<size_t>(v)] = 1;
         loop.push_back(v);
-        auto it = next_on_boundary.find(v);
-        if (it == next_on_boundary.end()) break;
-        v = it->second;
+        v = next_on_boundary[static_cast<size_t>(v)];
+        if (v < 0) break;
       }
       loops.push_back(loop);
     }
@@ -331,11 +371,8 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
   }
   // Euler characteristic of the closed result: chi = V - E + F = 2 - 2g.
   {
-    long E = 0;
-    std::unordered_map<uint64_t, char> edges;
-    for (int f = 0; f < m.F.rows(); ++f)
-      for (int k = 0; k < 3; ++k) edges[edge_key(m.F(f, k), m.F(f, (k + 1) % 3))] = 1;
-    E = static_cast<long>(edges.size());
+    // The file's edges, plus one spoke per boundary vertex of every filled hole.
+    long E = static_cast<long>(edge_count) + rep.appended_faces;
     long chi = m.V.rows() - E + m.F.rows();
     long boundary = (closed ? 0 : static_cast<long>(loops.size()));
     rep.genus = static_cast<int>((2 - chi - boundary) / 2);
