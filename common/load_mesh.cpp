@@ -196,17 +196,20 @@ LoadedMesh validate_and_repair(const RawMesh& raw, const std::string& name,
     std::vector<int> offset(static_cast<size_t>(nv) + 1, 0), vf(tris.size() * 3);
     for (const Tri& t : tris)
       for (int v : t) ++offset[static_cast<size_t>(v) + 1];
-    for (int v = 0; v < nv; ++v) offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
+    for (int v = 0; v < nv; ++v)
+      offset[static_cast<size_t>(v) + 1] += offset[static_cast<size_t>(v)];
     {
       std::vector<int> at(offset.begin(), offset.end() - 1);
       for (int f = 0; f < static_cast<int>(tris.size()); ++f)
-        for (int v : tris[static_cast<size_t>(f)]) vf[static_cast<size_t>(at[static_cast<size_t>(v)]++)] = f;
+        for (int v : tris[static_cast<size_t>(f)])
+          vf[static_cast<size_t>(at[static_cast<size_t>(v)]++)] = f;
     }
     std::vector<std::pair<int, int>> others;
     std::vector<int> parent;
     for (int v = 0; v < nv; ++v) {
       const int* fs = vf.data() + offset[static_cast<size_t>(v)];
-      const size_t deg = static_cast<size_t>(offset[static_cast<size_t>(v) + 1] - offset[static_cast<size_t>(v)]);
+      const size_t deg =
+          static_cast<size_t>(offset[static_cast<size_t>(v) + 1] - offset[static_cast<size_t>(v)]);
       // Union faces that share an edge through v, i.e. another common vertex besides v
       // (faces are distinct and non-degenerate by now): linear in the degree of v, so a vertex
       // in thousands of faces does not cost millions of comparisons.
