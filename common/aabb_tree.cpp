@@ -54,7 +54,12 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
     for (int k = 0; k < 3; ++k)
       corners_[static_cast<size_t>(3 * f + k)] = V.row(F(f, k)).transpose();
   nodes_.reserve(static_cast<size_t>(2 * (nf / kLeafSize + 1)));
-  build_node(0, nf, centroids, 1);
+  // The splits partition (centroid, face) records stored together, so nth_element compares
+  // contiguous memory instead of chasing face ids into the centroid array.
+  std::vector<Item> items(static_cast<size_t>(nf));
+  for (int f = 0; f < nf; ++f) items[static_cast<size_t>(f)] = {centroids[static_cast<size_t>(f)], f};
+  build_node(0, nf, items, 1);
+  for (int s = 0; s < nf; ++s) faces_[static_cast<size_t>(s)] = items[static_cast<size_t>(s)].face;
   // Re-store the corners in leaf order for cache-friendly queries.
   std::vector<Eigen::Vector3d> ordered(corners_.size());
   slot_of_face_.assign(static_cast<size_t>(nf), -1);
@@ -76,7 +81,7 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   }
 }
 
-int AabbTree::build_node(int begin, int end, std::vector<Eigen::Vector3d>& centroids, int depth) {
+int AabbTree::build_node(int begin, int end, std::vector<Item>& items, int depth) {
   max_depth_ = std::max(max_depth_, depth);
   const int id = static_cast<int>(nodes_.size());
   nodes_.emplace_back();
@@ -84,14 +89,14 @@ int AabbTree::build_node(int begin, int end, std::vector<Eigen::Vector3d>& centr
   Eigen::Vector3d hi = -lo;
   Eigen::Vector3d clo = lo, chi = hi;
   for (int s = begin; s < end; ++s) {
-    const int f = faces_[static_cast<size_t>(s)];
+    const Item& it = items[static_cast<size_t>(s)];
     for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d& c = corners_[static_cast<size_t>(3 * f + k)];
+      const Eigen::Vector3d& c = corners_[static_cast<size_t>(3 * it.face + k)];
       lo = lo.cwiseMin(c);
       hi = hi.cwiseMax(c);
     }
-    clo = clo.cwiseMin(centroids[static_cast<size_t>(f)]);
-    chi = chi.cwiseMax(centroids[static_cast<size_t>(f)]);
+    clo = clo.cwiseMin(it.centroid);
+    chi = chi.cwiseMax(it.centroid);
   }
   nodes_[static_cast<size_t>(id)].lo = lo;
   nodes_[static_cast<size_t>(id)].hi = hi;
@@ -105,15 +110,15 @@ int AabbTree::build_node(int begin, int end, std::vector<Eigen::Vector3d>& centr
   if (ext[1] > ext[axis]) axis = 1;
   if (ext[2] > ext[axis]) axis = 2;
   const int mid = begin + (end - begin) / 2;
-  std::nth_element(faces_.begin() + begin, faces_.begin() + mid, faces_.begin() + end,
-                   [&](int a, int b) {
-                     const double ca = centroids[static_cast<size_t>(a)][axis];
-                     const double cb = centroids[static_cast<size_t>(b)][axis];
-                     return ca < cb || (ca == cb && a < b);
+  // A total order (ties by face id): the split, and so the tree, is unique.
+  std::nth_element(items.begin() + begin, items.begin() + mid, items.begin() + end,
+                   [axis](const Item& a, const Item& b) {
+                     const double ca = a.centroid[axis], cb = b.centroid[axis];
+                     return ca < cb || (ca == cb && a.face < b.face);
                    });
   nodes_[static_cast<size_t>(id)].begin = nodes_[static_cast<size_t>(id)].end = 0;
-  build_node(begin, mid, centroids, depth + 1);
-  const int right = build_node(mid, end, centroids, depth + 1);
+  build_node(begin, mid, items, depth + 1);
+  const int right = build_node(mid, end, items, depth + 1);
   nodes_[static_cast<size_t>(id)].right = right;
   return id;
 }

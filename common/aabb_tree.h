@@ -52,7 +52,11 @@ class AabbTree {
     int begin = 0;   ///< leaf: range [begin, end) into faces_; inner node: begin == end
     int end = 0;
   };
-  int build_node(int begin, int end, std::vector<Eigen::Vector3d>& centroids, int depth);
+  struct Item {  ///< a face and its centroid, while building
+    Eigen::Vector3d centroid;
+    int face;
+  };
+  int build_node(int begin, int end, std::vector<Item>& items, int depth);
   void search(const Eigen::Vector3d& q, ClosestPoint& best) const;
 
   std::vector<Node> nodes_;
