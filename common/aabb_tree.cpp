@@ -57,7 +57,8 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   // The splits partition (centroid, face) records stored together, so nth_element compares
   // contiguous memory instead of chasing face ids into the centroid array.
   std::vector<Item> items(static_cast<size_t>(nf));
-  for (int f = 0; f < nf; ++f) items[static_cast<size_t>(f)] = {centroids[static_cast<size_t>(f)], f};
+  for (int f = 0; f < nf; ++f)
+    items[static_cast<size_t>(f)] = {centroids[static_cast<size_t>(f)], f};
   build_node(0, nf, items, 1);
   for (int s = 0; s < nf; ++s) faces_[static_cast<size_t>(s)] = items[static_cast<size_t>(s)].face;
   // Re-store the corners in leaf order for cache-friendly queries.
