@@ -135,12 +135,16 @@ ClosestPoint AabbTree::face_distance(const Eigen::Vector3d& q, int f) const {
 }
 
 void AabbTree::search(const Eigen::Vector3d& q, ClosestPoint& best) const {
+  // Nodes to visit with their box distance (computed once, when the parent is expanded).
   int stack[kMaxStack];
+  double stack_distance[kMaxStack];
   int top = 0;
-  stack[top++] = 0;
+  stack[top] = 0;
+  stack_distance[top++] = box_sq_distance(q, nodes_[0].lo, nodes_[0].hi);
   while (top > 0) {
-    const Node& node = nodes_[static_cast<size_t>(stack[--top])];
-    if (box_sq_distance(q, node.lo, node.hi) > best.sq_distance) continue;
+    --top;
+    if (stack_distance[top] > best.sq_distance) continue;
+    const Node& node = nodes_[static_cast<size_t>(stack[top])];
     if (node.right < 0) {
       for (int s = node.begin; s < node.end; ++s) {
         const size_t k = static_cast<size_t>(s);
@@ -167,13 +171,17 @@ void AabbTree::search(const Eigen::Vector3d& q, ClosestPoint& best) const {
     const Node& r = nodes_[static_cast<size_t>(right)];
     const double dl = box_sq_distance(q, l.lo, l.hi);
     const double dr = box_sq_distance(q, r.lo, r.hi);
+    auto push = [&](int id, double d) {
+      stack[top] = id;
+      stack_distance[top++] = d;
+    };
     // Push the farther child first so the nearer one is searched first.
     if (dl <= dr) {
-      if (dr <= best.sq_distance) stack[top++] = right;
-      if (dl <= best.sq_distance) stack[top++] = left;
+      if (dr <= best.sq_distance) push(right, dr);
+      if (dl <= best.sq_distance) push(left, dl);
     } else {
-      if (dl <= best.sq_distance) stack[top++] = left;
-      if (dr <= best.sq_distance) stack[top++] = right;
+      if (dl <= best.sq_distance) push(left, dl);
+      if (dr <= best.sq_distance) push(right, dr);
     }
   }
 }
