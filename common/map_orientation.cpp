@@ -1,7 +1,6 @@
 #include "common/map_orientation.h"
 
 #include <algorithm>
-#include <thread>
 
 #include "common/parallel_for.h"
 
@@ -37,10 +36,8 @@ std::vector<char> flipped_image_faces(const Eigen::MatrixXi& source_faces,
   const int nf = static_cast<int>(source_faces.rows());
   std::vector<char> out(static_cast<size_t>(nf), 0);
   // Faces are independent: chunks on all cores (the flags do not depend on the thread count).
-  constexpr int kChunk = 2048;
-  const int threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  parallel_for((nf + kChunk - 1) / kChunk, threads, [&](int chunk) {
-    for (int f = chunk * kChunk; f < std::min(nf, (chunk + 1) * kChunk); ++f) {
+  parallel_for_chunks(nf, 2048, 0, [&](int begin, int end, int) {
+    for (int f = begin; f < end; ++f) {
       const size_t a = static_cast<size_t>(source_faces(f, 0)),
                    b = static_cast<size_t>(source_faces(f, 1)),
                    c = static_cast<size_t>(source_faces(f, 2));

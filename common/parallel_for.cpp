@@ -32,6 +32,14 @@ void parallel_for(int n, int threads, const std::function<void(int)>& work) {
     if (e) std::rethrow_exception(e);
 }
 
+void parallel_for_chunks(int n, int chunk_size, int threads,
+                         const std::function<void(int, int, int)>& work) {
+  if (chunk_size < 1) chunk_size = 1;
+  if (threads <= 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  parallel_for(chunk_count(n, chunk_size), threads,
+               [&](int c) { work(c * chunk_size, std::min(n, (c + 1) * chunk_size), c); });
+}
+
 void parallel_invoke(const std::vector<std::function<void()>>& tasks, int threads) {
   parallel_for(static_cast<int>(tasks.size()), threads,
                [&](int k) { tasks[static_cast<size_t>(k)](); });

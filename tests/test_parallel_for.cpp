@@ -2,6 +2,7 @@
 // depend on the thread count or the schedule.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <stdexcept>
 #include <string>
@@ -51,5 +52,41 @@ TEST(ParallelInvoke, FirstFailingTaskInListOrderWins) {
     } catch (const std::runtime_error& e) {
       EXPECT_EQ(std::string(e.what()), "first") << "list order decides, " << threads << " threads";
     }
+  }
+}
+
+TEST(ParallelForChunks, CoversTheRangeOnceWithFixedBoundaries) {
+  for (int threads : {1, 2, 3, 0}) {
+    const int n = 10007, size = 1000;
+    std::vector<int> hits(static_cast<size_t>(n), 0);
+    std::vector<std::pair<int, int>> bounds(static_cast<size_t>(chunk_count(n, size)));
+    parallel_for_chunks(n, size, threads, [&](int begin, int end, int chunk) {
+      bounds[static_cast<size_t>(chunk)] = {begin, end};
+      for (int i = begin; i < end; ++i) ++hits[static_cast<size_t>(i)];
+    });
+    for (int i = 0; i < n; ++i)
+      ASSERT_EQ(hits[static_cast<size_t>(i)], 1)
+          << "item " << i << " with " << threads << " threads";
+    ASSERT_EQ(bounds.size(), 11u) << "10007 items in chunks of 1000 make 11 chunks";
+    for (size_t c = 0; c < bounds.size(); ++c) {
+      EXPECT_EQ(bounds[c].first, static_cast<int>(c) * size) << "chunk " << c << " start";
+      EXPECT_EQ(bounds[c].second, std::min(n, static_cast<int>(c + 1) * size))
+          << "chunk " << c << " end";
+    }
+  }
+  int calls = 0;
+  parallel_for_chunks(0, 100, 2, [&](int, int, int) { ++calls; });
+  EXPECT_EQ(calls, 0) << "an empty range must not call the work";
+  EXPECT_EQ(chunk_count(0, 100), 0) << "no chunks for no items";
+}
+
+TEST(ParallelForChunks, RethrowsTheFirstChunksError) {
+  try {
+    parallel_for_chunks(100, 10, 2, [](int, int, int chunk) {
+      if (chunk == 3 || chunk == 7) throw std::runtime_error("chunk " + std::to_string(chunk));
+    });
+    FAIL() << "the chunks' exceptions were swallowed";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "chunk 3") << "the lowest failing chunk's error must be rethrown";
   }
 }

@@ -22,14 +22,12 @@ constexpr double kCollapsedArea = 1e-4;
 
 /// Work items per chunk of for_chunks.
 constexpr int kChunk = 2048;
-int chunk_count(int n) { return (n + kChunk - 1) / kChunk; }
+int chunk_count(int n) { return xparam::chunk_count(n, kChunk); }
 
-/// work(begin, end, chunk) over the chunks of [0, n) for parallel_for: fixed boundaries, so the
-/// result does not depend on the thread count (threads <= 0: all cores).
+/// work(begin, end, chunk) over the chunks of [0, n) (parallel_for_chunks; threads <= 0: all
+/// cores; the result does not depend on the thread count).
 void for_chunks(int n, int threads, const std::function<void(int, int, int)>& work) {
-  if (threads <= 0) threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  parallel_for(chunk_count(n), threads,
-               [&](int c) { work(c * kChunk, std::min(n, (c + 1) * kChunk), c); });
+  parallel_for_chunks(n, kChunk, threads, work);
 }
 
 /// solver.solve(B), one column per thread (each column is solved as in the block solve, so the
