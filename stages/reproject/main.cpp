@@ -97,6 +97,8 @@ int main(int argc, char** argv) {
                   "... skipped when more of the untangled map's triangles are flipped");
   stage.add_param("--refine-anderson", opt.refine.anderson,
                   "... Anderson acceleration: earlier iterations mixed in (0: off)");
+  stage.add_param("--refine-half-steps", opt.refine.half_steps,
+                  "... halve a move that turns a triangle bad before undoing it");
   stage.add_param("--refine-max-step", opt.refine.max_step,
                   "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
@@ -126,7 +128,7 @@ int main(int argc, char** argv) {
                std::to_string(r.refine.mean_move) + " mean / " + std::to_string(r.refine.max_move) +
                " max target edges, " + std::to_string(r.refine.rejected_jumps) +
                " jumps not taken, " + std::to_string(r.refine.reverted) +
-               " moves undone; flipped " + std::to_string(r.refine.bad_before) + " -> " +
+               " moves halved or undone; flipped " + std::to_string(r.refine.bad_before) + " -> " +
                std::to_string(r.refine.bad_after) + " (" + std::to_string(r.refine_flipped_exact) +
                " by the evaluation's test)");
     const ChartUntangleStats& ch = r.untangle.chart;

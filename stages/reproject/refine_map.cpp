@@ -308,6 +308,9 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     std::vector<int> check;
     for (int f = 0; f < nf; ++f)
       if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
+    // A corner of a face that turns bad first retreats halfway (re-projected near its old
+    // image; options.half_steps), and only if that still leaves a bad face keeps its image.
+    std::vector<char> halved(options.half_steps ? static_cast<size_t>(n) : 0, 0);
     while (!check.empty()) {
       std::vector<int> reverted;
       for (int f : check)
@@ -317,7 +320,12 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
             ClosestPoint& c = cand[static_cast<size_t>(v)];
             const ClosestPoint& o = images[static_cast<size_t>(v)];
             if (c.face != o.face || c.point != o.point) {
-              c = o;
+              if (options.half_steps && !halved[static_cast<size_t>(v)]) {
+                halved[static_cast<size_t>(v)] = 1;
+                c = closest_point_near(tree, nb, 0.5 * (c.point + o.point), o.face);
+              } else {
+                c = o;
+              }
               reverted.push_back(v);
             }
           }

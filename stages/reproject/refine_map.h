@@ -23,8 +23,8 @@
 // rigidity and relaxes slowly (the weaker c_t, the faster).
 // A projection that jumps further than max_step mean target edges (to a touching surface: a
 // tail against a rump) is not taken, and no move may flip an image triangle: the corners of a
-// triangle that a move flips (by the evaluation's test) keep their images, so the refinement
-// never adds a flipped triangle.
+// triangle that a move flips (by the evaluation's test) retreat halfway, and keep their images
+// if that still leaves a bad triangle, so the refinement never adds a flipped triangle.
 #pragma once
 
 #include <vector>
@@ -67,6 +67,13 @@ struct RefineOptions {
   /// for ~10 % less reproject time on the horse; the error keeps falling with more iterations
   /// either way, so it is off by default.
   int anderson = 0;
+  /// A move that turns a face bad is first halved (its corners retreat halfway toward their old
+  /// images, re-projected) and undone only if a face is still bad. Measured over shuffle seeds
+  /// 1/2/3/7 (mean of means, wolf / horse / cat5k / cat->lion / lion->cat): 0.0041 / 0.0106 /
+  /// 0.0262 / 0.0272 / 0.0302 against 0.0043 / 0.0108 / 0.0265 / 0.0279 / 0.0306 without, worst
+  /// cat->lion p95 0.055 against 0.064, flips 4 / 0 / 0 / 0 / 1 against 4 / 0 / 0 / 0 / 2, for
+  /// about 5 % more reproject time on the horse.
+  bool half_steps = true;
   /// A vertex's image moves at most this many mean target edge lengths per iteration.
   double max_step = 2.0;
   /// 0: all cores (the result does not depend on it). Not a parameter of xparam-reproject:
@@ -81,7 +88,7 @@ struct RefineStats {
   double mean_move = 0;      ///< mean distance an image moved, in mean target edge lengths
   double max_move = 0;
   int rejected_jumps = 0;  ///< projections not taken (over all iterations)
-  int reverted = 0;        ///< moves undone because they flipped a triangle (over all iterations)
+  int reverted = 0;  ///< moves halved or undone because they flipped a triangle (all iterations)
   int bad_before = 0;      ///< flipped or zero-area image triangles of the input
   int bad_after = 0;       ///< ... of the output (never more than bad_before)
   int anderson_rejected = 0;  ///< accelerated steps replaced by plain ones (energy went up)

@@ -50,7 +50,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(UntangleOptions, chart, max_rounds, rings, gr
                                    joint_triple_candidates, joint_plateau_rounds, joint_sweeps,
                                    joint_max_faces)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(RefineOptions, iterations, surface_weight, normal_weight,
-                                   cg_iterations, max_bad_fraction, anderson, max_step)
+                                   cg_iterations, max_bad_fraction, anderson, half_steps, max_step)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE(ReprojectOptions, threads, untangle, refine)
 
 }  // namespace xparam
