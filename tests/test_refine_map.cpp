@@ -208,3 +208,56 @@ TEST(RefineMap, DisabledAndBadOptions) {
   EXPECT_THROW(refine_map(on(), m, m, tree, n, short_images), AlgorithmError)
       << "an image count that does not match the source must be refused";
 }
+
+TEST(RefineMap, AndersonMixingLowersTheEnergySooner) {
+  // With few iterations the slide is still relaxing; mixing the last iterations must end lower
+  // than the plain iterations (a wrong mixing would be rejected by the energy check and end
+  // where the plain ones do), and keep every guarantee of the plain step.
+  SlidCapsule plain_fixture, mixed_fixture;
+  RefineOptions plain;
+  plain.iterations = 6;
+  RefineOptions mixed = plain;
+  mixed.anderson = 5;
+  const RefineStats a = refine_map(plain, plain_fixture.m, plain_fixture.m, plain_fixture.tree,
+                                   plain_fixture.n, plain_fixture.img);
+  auto& [m, tree, n, edge, img] = mixed_fixture;
+  const RefineStats b = refine_map(mixed, m, m, tree, n, img);
+  EXPECT_LT(b.energy_after, 0.9 * a.energy_after)
+      << "Anderson mixing should relax faster (" << a.energy_after << " plain, " << b.energy_after
+      << " mixed, after 6 iterations)";
+  EXPECT_LT(b.anderson_rejected, b.iterations) << "every mixed step was rejected";
+  EXPECT_EQ(count_flipped_images(m.F, img, tree, n), 0) << "the mixed steps flipped triangles";
+  RefineOptions bad;
+  bad.anderson = -1;
+  EXPECT_THROW(refine_map(bad, m, m, tree, n, img), UsageError) << "anderson < 0 must be refused";
+}
+
+TEST(RefineMap, HalfStepsNeverAddBadTrianglesAndLetMoreThrough) {
+  // A slide of 6 mean edges over a bump 3 edges wide folds the map (measured 202 flipped
+  // triangles); many of the solve's moves would turn further triangles bad. Undoing them whole
+  // stalls the relaxation (measured energy 0.33 -> 0.38, 1057 moves undone); halving them first
+  // lets it through (0.33 -> 0.031, 202 -> 187 flips).
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  const double edge = mean_edge_length(m);
+  double energy[2] = {0, 0};
+  for (bool half : {false, true}) {
+    std::vector<ClosestPoint> img = images_of(slid(m, 6.0 * edge, 3.0 * edge), tree);
+    const int before = count_flipped_images(m.F, img, tree, n);
+    ASSERT_GT(before, 0) << "the planted slide should fold the map";
+    RefineOptions o;
+    o.max_bad_fraction = 1;
+    o.half_steps = half;
+    const RefineStats st = refine_map(o, m, m, tree, n, img);
+    ASSERT_FALSE(st.skipped) << "the folded map should be refined";
+    EXPECT_GT(st.reverted, 0) << "the fold should make the guard halve or undo moves";
+    EXPECT_LE(st.bad_after, st.bad_before) << "half steps " << half << " added bad triangles";
+    EXPECT_LE(count_flipped_images(m.F, img, tree, n), before)
+        << "half steps " << half << " added flipped triangles";
+    energy[half ? 1 : 0] = st.energy_after;
+  }
+  EXPECT_LT(energy[1], 0.5 * energy[0])
+      << "halving the guarded moves should relax further than undoing them (" << energy[0]
+      << " undone, " << energy[1] << " halved)";
+}

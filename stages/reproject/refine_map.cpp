@@ -146,6 +146,8 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   if (!(options.max_bad_fraction >= 0))
     throw UsageError("refine_map: max_bad_fraction must be >= 0, got " +
                      std::to_string(options.max_bad_fraction));
+  if (options.anderson < 0)
+    throw UsageError("refine_map: anderson must be >= 0, got " + std::to_string(options.anderson));
   if (!(options.max_step > 0))
     throw UsageError("refine_map: max_step must be > 0, got " + std::to_string(options.max_step));
   const int n = source.num_vertices();
@@ -436,14 +438,13 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     std::vector<ClosestPoint> cand;
     std::vector<char> now;
     project_guarded(x, cand, now);
-    std::vector<ClosestPoint> old_images = images;
-    images.swap(cand);
+    images.swap(cand);  // cand and now keep the previous images and states
     bad.swap(now);
     for (int i = 0; i < n; ++i) y.row(i) = images[static_cast<size_t>(i)].point.transpose();
     double en = local_step(y);
     if (mixed && !(en < energy)) {
       // The mixed step raised the energy: take the plain one and restart the history.
-      images.swap(old_images);
+      images.swap(cand);
       bad.swap(now);
       project_guarded(x_plain, cand, now);
       images.swap(cand);
