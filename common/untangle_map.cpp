@@ -20,6 +20,37 @@ struct Candidate {
   Eigen::Vector3d bary, point;
 };
 
+// The image a candidate stands for.
+ClosestPoint as_image(const Candidate& c) {
+  ClosestPoint img;
+  img.face = c.face;
+  img.bary = c.bary;
+  img.point = c.point;
+  img.sq_distance = 0.0;
+  return img;
+}
+
+// The mean-value average of the images of v's neighbours (w: row-normalised weights).
+Eigen::Vector3d mean_value_average(const EdgeWeights& w, const std::vector<ClosestPoint>& images,
+                                   int v) {
+  Eigen::Vector3d avg = Eigen::Vector3d::Zero();
+  for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
+    avg += w.weight[static_cast<size_t>(e)] *
+           images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+  return avg;
+}
+
+// True if the image of source face f is flipped (the evaluation's test) or has zero area (which
+// the evaluation does not count as a flip, but relocation must not create either).
+bool bad_image(const Mesh& source, int f, const std::vector<ClosestPoint>& images,
+               const AabbTree& tree, const Eigen::MatrixXd& normals) {
+  Eigen::Vector3d q[3];
+  for (int k = 0; k < 3; ++k) q[k] = images[static_cast<size_t>(source.F(f, k))].point;
+  return (q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
+         image_triangle_flipped(tree, normals, q[0], q[1], q[2],
+                                images[static_cast<size_t>(source.F(f, 0))].face);
+}
+
 // Relocation candidates for source vertex v (see the header), nearest to `avg` (the mean-value
 // average of its neighbours' images) first, at most `limit`: the closest point to the average,
 // the corners and centroids of the target faces within a few rings of v's image (more where
@@ -159,10 +190,7 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
     const int now = incident_flips(v, img.point, img.face, source, sf, images, tree, normals,
                                    std::numeric_limits<int>::max(), queries);
     if (now == 0) continue;
-    Eigen::Vector3d avg = Eigen::Vector3d::Zero();
-    for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1]; ++e)
-      avg += w.weight[static_cast<size_t>(e)] *
-             images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+    const Eigen::Vector3d avg = mean_value_average(w, images, v);
     // Candidates sorted by distance to the average: the first one with fewer flips than every
     // earlier one wins ties, so evaluation stops as soon as a flip-free candidate is found and
     // counting stops as soon as a candidate cannot beat the best so far.
@@ -175,10 +203,7 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
                                     best_flips, queries);
       if (fl < best_flips) {
         best_flips = fl;
-        best.face = c.face;
-        best.bary = c.bary;
-        best.point = c.point;
-        best.sq_distance = 0.0;
+        best = as_image(c);
         if (fl == 0) break;
       }
     }
@@ -260,11 +285,7 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
         if (face_mark[static_cast<size_t>(f)] == face_stamp) return;
         face_mark[static_cast<size_t>(f)] = face_stamp;
         ++queries;
-        Eigen::Vector3d q[3];
-        for (int k = 0; k < 3; ++k) q[k] = images[static_cast<size_t>(source.F(f, k))].point;
-        const char now = (q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
-                         image_triangle_flipped(tree, target_normals, q[0], q[1], q[2],
-                                                images[static_cast<size_t>(source.F(f, 0))].face);
+        const char now = bad_image(source, f, images, tree, target_normals) ? 1 : 0;
         // Zero-area images count here (relocation avoids them) but not in flipped_image_faces.
         flips += now - flags[static_cast<size_t>(f)];
         flags[static_cast<size_t>(f)] = now;
@@ -308,11 +329,7 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
     std::sort(region.begin(), region.end());
     for (int pass = 0; pass < options.passes; ++pass) {
       for (int v : region) {
-        Eigen::Vector3d avg = Eigen::Vector3d::Zero();
-        for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
-             ++e)
-          avg += w.weight[static_cast<size_t>(e)] *
-                 images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
+        const Eigen::Vector3d avg = mean_value_average(w, images, v);
         ClosestPoint& img = images[static_cast<size_t>(v)];
         const ClosestPoint cp = tree.closest_point(avg, img.face);
         // Never jump across a thin sheet (both sides of an ear are close to the average).
@@ -364,12 +381,8 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
   const int nf = source.num_faces();
   // Zero-area images count as bad here (a move must not create one), as in relocate.
   auto bad = [&](int f) {
-    Eigen::Vector3d q[3];
-    for (int k = 0; k < 3; ++k) q[k] = images[static_cast<size_t>(source.F(f, k))].point;
     ++st.queries;
-    return (q[1] - q[0]).cross(q[2] - q[0]).squaredNorm() == 0.0 ||
-           image_triangle_flipped(tree, target_normals, q[0], q[1], q[2],
-                                  images[static_cast<size_t>(source.F(f, 0))].face);
+    return bad_image(source, f, images, tree, target_normals);
   };
   std::vector<char> flags;
   count_flipped_images(source.F, images, tree, target_normals, &flags);
@@ -430,21 +443,13 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
       std::vector<ClosestPoint> saved;
       for (int v : free_verts) saved.push_back(images[static_cast<size_t>(v)]);
       const int region_before = region_bad();
-      auto mv_average = [&](int v) {
-        Eigen::Vector3d a = Eigen::Vector3d::Zero();
-        for (int e = w.offset[static_cast<size_t>(v)]; e < w.offset[static_cast<size_t>(v) + 1];
-             ++e)
-          a += w.weight[static_cast<size_t>(e)] *
-               images[static_cast<size_t>(w.neighbor[static_cast<size_t>(e)])].point;
-        return a;
-      };
       bool fixed = false;
       for (int round = 0; round <= options.joint_plateau_rounds && !fixed; ++round) {
         if (round > 0) {
           // Plateau moves: each free vertex goes to the candidate nearest its average among those
           // that do not add a bad face around it.
           for (int v : free_verts) {
-            const Eigen::Vector3d a = mv_average(v);
+            const Eigen::Vector3d a = mean_value_average(w, images, v);
             std::vector<Candidate> cv;
             relocation_candidates(options, v, a, target, tf, w, tree, images, target_edge,
                                   options.joint_candidates, seen_mark, stamp, &st.queries, cv,
@@ -458,10 +463,7 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
               if (!(c.dist < here_cost)) break;
               if (incident_flips(v, c.point, c.face, source, sf, images, tree, target_normals,
                                  here + 1, &st.queries) <= here) {
-                img.face = c.face;
-                img.bary = c.bary;
-                img.point = c.point;
-                img.sq_distance = 0.0;
+                img = as_image(c);
                 break;
               }
             }
@@ -474,7 +476,7 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
         }
         Eigen::Vector3d avg[3];
         for (int c = 0; c < 3; ++c) {
-          avg[c] = mv_average(corner[c]);
+          avg[c] = mean_value_average(w, images, corner[c]);
           relocation_candidates(options, corner[c], avg[c], target, tf, w, tree, images,
                                 target_edge, options.joint_candidates, seen_mark, stamp,
                                 &st.queries, cands[c], true);
@@ -483,11 +485,7 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
                                       images[static_cast<size_t>(corner[1])],
                                       images[static_cast<size_t>(corner[2])]};
         auto place = [&](int c, const Candidate& k) {
-          ClosestPoint& img = images[static_cast<size_t>(corner[c])];
-          img.face = k.face;
-          img.bary = k.bary;
-          img.point = k.point;
-          img.sq_distance = 0.0;
+          images[static_cast<size_t>(corner[c])] = as_image(k);
         };
         // The best assignment: fewest bad faces, then the least sum of squared distances to the
         // averages; index -1 keeps the corner's image.
