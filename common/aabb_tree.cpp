@@ -37,16 +37,16 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
   if (nf == 0) return;
   if (F.cols() != 3 || V.cols() != 3)
     throw AlgorithmError("AabbTree::build: expected #F by 3 and #V by 3");
-  std::vector<Eigen::Vector3d> centroids(static_cast<size_t>(nf));
-  faces_.resize(static_cast<size_t>(nf));
+  // The splits partition (centroid, face) records stored together, so nth_element compares
+  // contiguous memory instead of chasing face ids into a centroid array.
+  std::vector<Item> items(static_cast<size_t>(nf));
   for (int f = 0; f < nf; ++f) {
     for (int k = 0; k < 3; ++k)
       if (F(f, k) < 0 || F(f, k) >= V.rows())
         throw AlgorithmError("AabbTree::build: face " + std::to_string(f) +
                              " has a vertex index out of range");
-    faces_[static_cast<size_t>(f)] = f;
-    centroids[static_cast<size_t>(f)] =
-        (V.row(F(f, 0)) + V.row(F(f, 1)) + V.row(F(f, 2))).transpose() / 3.0;
+    items[static_cast<size_t>(f)] = {
+        (V.row(F(f, 0)) + V.row(F(f, 1)) + V.row(F(f, 2))).transpose() / 3.0, f};
   }
   // Temporary corner storage indexed by face id, used while building boxes.
   corners_.resize(static_cast<size_t>(3 * nf));
@@ -54,12 +54,8 @@ void AabbTree::build(const Eigen::MatrixXd& V, const Eigen::MatrixXi& F) {
     for (int k = 0; k < 3; ++k)
       corners_[static_cast<size_t>(3 * f + k)] = V.row(F(f, k)).transpose();
   nodes_.reserve(static_cast<size_t>(2 * (nf / kLeafSize + 1)));
-  // The splits partition (centroid, face) records stored together, so nth_element compares
-  // contiguous memory instead of chasing face ids into the centroid array.
-  std::vector<Item> items(static_cast<size_t>(nf));
-  for (int f = 0; f < nf; ++f)
-    items[static_cast<size_t>(f)] = {centroids[static_cast<size_t>(f)], f};
   build_node(0, nf, items, 1);
+  faces_.resize(static_cast<size_t>(nf));
   for (int s = 0; s < nf; ++s) faces_[static_cast<size_t>(s)] = items[static_cast<size_t>(s)].face;
   // Re-store the corners in leaf order for cache-friendly queries.
   std::vector<Eigen::Vector3d> ordered(corners_.size());

@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "common/errors.h"
@@ -82,8 +81,9 @@ std::string read_file(const std::string& path) {
   if (std::filesystem::is_directory(path, ec)) throw InvalidInputError(path, "is a directory");
   std::FILE* in = std::fopen(path.c_str(), "rb");
   if (!in) throw InvalidInputError(path, "cannot open file for reading");
-  // One read into a string of the file's size (a stream copy through rdbuf() cost as much as
-  // parsing a 5 MB JSON document), then whatever is left if the size was unknown or grew.
+  // One read into a string of the file's size, then whatever is left if the size was unknown or
+  // grew (a stream copy through rdbuf() took 13 % of xparam-smooth's samples on the horse, more
+  // than half of what parsing its 5.4 MB partmap took).
   std::string text;
   const std::uintmax_t size = std::filesystem::file_size(path, ec);
   if (!ec && size > 0) {
