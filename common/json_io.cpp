@@ -8,6 +8,7 @@
 
 #include "common/atomic_write.h"
 #include "common/errors.h"
+#include "common/fast_json_parse.h"
 #include "common/sha256.h"
 #include "common/version.h"
 
@@ -95,7 +96,9 @@ json parse_json_document(const std::string& text, const std::string& path, const
   if (text.empty()) throw InvalidInputError(path, "file is empty");
   json doc;
   try {
-    doc = json::parse(text);
+    // The plain documents the stages write take the fast path; anything else, including every
+    // malformed text, goes to nlohmann's parser for the canonical result or error.
+    if (!try_parse_json_fast(text, doc)) doc = json::parse(text);
   } catch (const json::parse_error& e) {
     throw InvalidInputError(path, "not valid JSON (byte " + std::to_string(e.byte) +
                                       "): truncated or malformed");

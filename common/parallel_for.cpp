@@ -24,8 +24,10 @@ void parallel_for(int n, int threads, const std::function<void(int)>& work) {
   if (t == 1) {
     worker();
   } else {
+    // t - 1 helpers; the calling thread works too instead of waiting.
     std::vector<std::thread> pool;
-    for (int i = 0; i < t; ++i) pool.emplace_back(worker);
+    for (int i = 1; i < t; ++i) pool.emplace_back(worker);
+    worker();
     for (auto& th : pool) th.join();
   }
   for (auto& e : errors)

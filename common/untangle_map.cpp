@@ -217,9 +217,11 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
 }
 
 // One pass: charts, smoothing/relocation rounds, charts again.
+// flags: if sized #F on entry, flipped_image_faces of `images` (not recomputed); on return,
+// those of the result.
 UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                             const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                            std::vector<ClosestPoint>& images) {
+                            std::vector<ClosestPoint>& images, std::vector<char>& flags) {
   const int nv = source.num_vertices();
   if (static_cast<int>(images.size()) != nv)
     throw AlgorithmError("untangle_map: " + std::to_string(images.size()) + " images for " +
@@ -232,15 +234,20 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
         "max_rings, grow_every >= 1, passes >= 1, search_rings >= 0, repeats >= 1, "
         "repeat_max_fraction >= 0)");
   UntangleStats st;
-  std::vector<char> flags;
-  st.flipped_before = count_flipped_images(source.F, images, tree, target_normals, &flags);
+  if (flags.size() == static_cast<size_t>(source.num_faces()))
+    st.flipped_before = static_cast<int>(std::count(flags.begin(), flags.end(), 1));
+  else
+    st.flipped_before = count_flipped_images(source.F, images, tree, target_normals, &flags);
   st.flipped_after = st.flipped_before;
   if (st.flipped_before == 0) return st;
   const std::vector<ClosestPoint> input = images;
   // Charts first (they unfold whole tangles at once), the rounds on what they leave, then the
   // charts again on what the rounds leave.
   st.chart = untangle_in_charts(options.chart, source, target, tree, target_normals, images);
-  int flips = count_flipped_images(source.F, images, tree, target_normals, &flags);
+  // Without attempts the charts leave the images as they are.
+  int flips = options.chart.attempts > 0
+                  ? count_flipped_images(source.F, images, tree, target_normals, &flags)
+                  : st.flipped_before;
   auto finish = [&] {
     if (st.chart.flipped_after > 0 && flips > 0) {
       const ChartUntangleStats again =
@@ -367,7 +374,8 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
 JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, const Mesh& source,
                                               const Mesh& target, const AabbTree& tree,
                                               const Eigen::MatrixXd& target_normals,
-                                              std::vector<ClosestPoint>& images) {
+                                              std::vector<ClosestPoint>& images,
+                                              const std::vector<char>* flipped_in) {
   const int nv = source.num_vertices();
   if (static_cast<int>(images.size()) != nv)
     throw AlgorithmError("relocate_corners_jointly: " + std::to_string(images.size()) +
@@ -385,7 +393,10 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
     return bad_image(source, f, images, tree, target_normals);
   };
   std::vector<char> flags;
-  count_flipped_images(source.F, images, tree, target_normals, &flags);
+  if (flipped_in && flipped_in->size() == static_cast<size_t>(nf))
+    flags = *flipped_in;
+  else
+    count_flipped_images(source.F, images, tree, target_normals, &flags);
   std::vector<int> flipped;
   for (int f = 0; f < nf; ++f)
     if (flags[static_cast<size_t>(f)]) flipped.push_back(f);
@@ -554,9 +565,11 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
 
 UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                            const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                           std::vector<ClosestPoint>& images) {
+                           std::vector<ClosestPoint>& images, std::vector<char>* flipped) {
   const std::vector<ClosestPoint> input = images;
-  UntangleStats st = untangle_pass(options, source, target, tree, target_normals, images);
+  std::vector<char> flags;
+  if (flipped && flipped->size() == static_cast<size_t>(source.num_faces())) flags = *flipped;
+  UntangleStats st = untangle_pass(options, source, target, tree, target_normals, images, flags);
   st.passes = 1;
   UntangleOptions again_options = options;
   again_options.chart.attempts = 0;
@@ -564,10 +577,12 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
       st.flipped_after <= options.repeat_max_fraction * static_cast<double>(source.num_faces());
   while (repeat && st.passes < options.repeats && st.flipped_after > 0) {
     const std::vector<ClosestPoint> previous = images;
+    const std::vector<char> previous_flags = flags;
     const UntangleStats again =
-        untangle_pass(again_options, source, target, tree, target_normals, images);
+        untangle_pass(again_options, source, target, tree, target_normals, images, flags);
     if (again.flipped_after > st.flipped_after) {
       images = previous;
+      flags = previous_flags;
       break;
     }
     const bool dropped = again.flipped_after < st.flipped_after;
@@ -583,6 +598,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
     for (size_t i = 0; i < images.size(); ++i)
       if (images[i].face != input[i].face || images[i].point != input[i].point) ++st.moved_vertices;
   }
+  if (flipped) flipped->swap(flags);
   return st;
 }
 

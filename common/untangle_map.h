@@ -109,17 +109,21 @@ struct JointRelocationStats {
 /// fewer bad triangles than before, so the step never increases them. CGAL example pairs:
 /// cow->bull 10 -> 6 flipped, triceratops->diplodocus 9 -> 8, homer->man 28 -> 20, camel->cow
 /// 28 -> 19; the tosca horse's ear-tip folds (1-2) stay.
-/// Arguments as for untangle_map.
+/// Arguments as for untangle_map (`flipped` only read).
 JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, const Mesh& source,
                                               const Mesh& target, const AabbTree& tree,
                                               const Eigen::MatrixXd& target_normals,
-                                              std::vector<ClosestPoint>& images);
+                                              std::vector<ClosestPoint>& images,
+                                              const std::vector<char>* flipped = nullptr);
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh
 /// and tree its AABB tree; target_normals: #F(target) by 3 unit face normals; images: one point
-/// on the target per source vertex (#Vs), updated in place.
+/// on the target per source vertex (#Vs), updated in place. flipped (optional): if it holds #F
+/// flags on entry, they are taken as flipped_image_faces of the input images instead of being
+/// recomputed (a full-map test; the caller often has them); on return it holds those of the
+/// output. The result does not depend on whether they were given.
 UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                            const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                           std::vector<ClosestPoint>& images);
+                           std::vector<ClosestPoint>& images, std::vector<char>* flipped = nullptr);
 
 }  // namespace xparam

@@ -261,3 +261,35 @@ TEST(RefineMap, HalfStepsNeverAddBadTrianglesAndLetMoreThrough) {
       << "halving the guarded moves should relax further than undoing them (" << energy[0]
       << " undone, " << energy[1] << " halved)";
 }
+
+TEST(RefineMap, KnownFlagsGiveTheSameResultAndComeBackUpToDate) {
+  // One planted fold, so that some faces are bad throughout: the flags given in must not change
+  // the result, and those returned must be flipped_image_faces of the output.
+  const Mesh m = make_capsule().mesh;
+  const AabbTree tree(m);
+  const Eigen::MatrixXd n = face_unit_normals(m);
+  std::vector<ClosestPoint> img = images_of(slid(m, 0.2), tree);
+  const int v = m.F(100, 0), u = m.F(100, 1), w = m.F(100, 2);
+  img[static_cast<size_t>(v)] =
+      tree.closest_point(img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
+                         img[static_cast<size_t>(v)].point);
+  RefineOptions o;
+  o.max_bad_fraction = 0.05;
+  std::vector<ClosestPoint> a = img, b = img;
+  const RefineStats sa = refine_map(o, m, m, tree, n, a);
+  std::vector<char> flags;
+  ASSERT_GT(count_flipped_images(m.F, b, tree, n, &flags), 0) << "the fold should flip triangles";
+  const RefineStats sb = refine_map(o, m, m, tree, n, b, &flags);
+  EXPECT_EQ(sa.bad_before, sb.bad_before) << "bad triangles of the input differ";
+  EXPECT_EQ(sa.bad_after, sb.bad_after) << "bad triangles of the output differ";
+  for (size_t i = 0; i < a.size(); ++i)
+    ASSERT_TRUE(a[i].face == b[i].face && a[i].point == b[i].point)
+        << "vertex " << i << " differs when the flags are given";
+  std::vector<char> fresh;
+  count_flipped_images(m.F, b, tree, n, &fresh);
+  EXPECT_EQ(flags, fresh) << "the returned flags are stale";
+  std::vector<char> none;
+  std::vector<ClosestPoint> c = img;
+  refine_map(o, m, m, tree, n, c, &none);
+  EXPECT_EQ(none, fresh) << "flags computed inside differ";
+}

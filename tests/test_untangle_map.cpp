@@ -280,3 +280,37 @@ TEST(JointRelocation, NeverAddsFlipsAndLeavesFoldFreeMapsAlone) {
   EXPECT_THROW(relocate_corners_jointly(bad, m, m, tree, n, img), UsageError)
       << "joint_candidates = 0 must be refused";
 }
+
+TEST(UntangleMap, KnownFlagsGiveTheSameResultAndComeBackUpToDate) {
+  // Passing the input's flags (as run_reproject does) must not change anything, and the flags
+  // returned must be flipped_image_faces of the result, for the mirrored patch with one
+  // round (flips left, so a second pass and its flags are exercised) and with the defaults.
+  for (const int rounds : {1, UntangleOptions().max_rounds}) {
+    CapsuleIdentity fixture;
+    auto& [m, tree, n, img] = fixture;
+    double edge = 0, r = 0;
+    Eigen::Vector3d pc;
+    ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
+    UntangleOptions o;
+    o.max_rounds = rounds;
+    o.repeat_max_fraction = 1.0;
+    std::vector<ClosestPoint> a = img, b = img;
+    const UntangleStats sa = untangle_map(o, m, m, tree, n, a);
+    std::vector<char> flags;
+    count_flipped_images(m.F, b, tree, n, &flags);
+    const UntangleStats sb = untangle_map(o, m, m, tree, n, b, &flags);
+    EXPECT_EQ(sa.flipped_before, sb.flipped_before) << "rounds " << rounds;
+    EXPECT_EQ(sa.flipped_after, sb.flipped_after) << "rounds " << rounds;
+    EXPECT_EQ(sa.passes, sb.passes) << "rounds " << rounds;
+    for (size_t v = 0; v < a.size(); ++v)
+      ASSERT_TRUE(a[v].face == b[v].face && a[v].point == b[v].point)
+          << "rounds " << rounds << ": vertex " << v << " differs when the flags are given";
+    std::vector<char> fresh;
+    count_flipped_images(m.F, b, tree, n, &fresh);
+    EXPECT_EQ(flags, fresh) << "rounds " << rounds << ": the returned flags are stale";
+    std::vector<char> none;
+    std::vector<ClosestPoint> c = img;
+    untangle_map(o, m, m, tree, n, c, &none);
+    EXPECT_EQ(none, fresh) << "rounds " << rounds << ": flags computed inside differ";
+  }
+}

@@ -102,6 +102,7 @@ int main(int argc, char** argv) {
   stage.add_param("--refine-max-step", opt.refine.max_step,
                   "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
+    Stopwatch clock;
     LoadedMesh T = load_mesh(tgt_path);
     json sdoc = read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
     require_made_from(sdoc, smoothed_path, "target_mesh", tgt_path, T.sha256);
@@ -115,7 +116,14 @@ int main(int argc, char** argv) {
       throw InvalidInputError(smoothed_path, "has " + std::to_string(sm.source_vertices) +
                                                  " vertices but " + src_path + " has " +
                                                  std::to_string(S.mesh.num_vertices()));
+    const double t_read = clock.seconds();
     ReprojectResult r = run_reproject(opt, S.mesh, T.mesh, sm.position);
+    const double t_work = clock.seconds();
+    auto ms = [](double x) { return std::to_string(static_cast<int>(1000 * x + 0.5)) + " ms"; };
+    log_verbose("reproject: steps: tree " + ms(r.seconds.tree) + ", projection " +
+                ms(r.seconds.projection) + ", untangling " + ms(r.seconds.untangle) +
+                ", refinement " + ms(r.seconds.refine) + ", joint relocation " +
+                ms(r.seconds.joint));
     log_info("reproject: " + std::to_string(r.map.size()) + " vertices, mean distance moved " +
              std::to_string(r.mean_distance) + ", max " + std::to_string(r.max_distance));
     if (r.refine.skipped)
@@ -202,5 +210,6 @@ int main(int argc, char** argv) {
       write_mesh(ply_path, on_target);
     }
     write_json_document(out_path, doc);
+    log_phase_times(t_read, t_read, t_work, clock.seconds(), "reprojection");
   });
 }

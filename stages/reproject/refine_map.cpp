@@ -22,6 +22,10 @@ constexpr double kCollapsedArea = 1e-4;
 
 /// Work items per chunk of for_chunks.
 constexpr int kChunk = 2048;
+/// Faces per chunk where the guard re-tests the faces around reverted vertices: a few hundred
+/// faces a round, about 27 rounds an iteration on the 19k horse, which in chunks of kChunk
+/// ran on one core.
+constexpr int kRecheckChunk = 128;
 int chunk_count(int n) { return xparam::chunk_count(n, kChunk); }
 
 /// work(begin, end, chunk) over the chunks of [0, n) (parallel_for_chunks; threads <= 0: all
@@ -130,7 +134,7 @@ bool bad_face(const Eigen::MatrixXi& F, int f, const std::vector<ClosestPoint>& 
 
 RefineStats refine_map(const RefineOptions& options, const Mesh& source, const Mesh& target,
                        const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                       std::vector<ClosestPoint>& images) {
+                       std::vector<ClosestPoint>& images, std::vector<char>* flipped) {
   if (options.iterations < 0)
     throw UsageError("refine_map: iterations must be >= 0, got " +
                      std::to_string(options.iterations));
@@ -155,7 +159,12 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     throw AlgorithmError("refine_map: " + std::to_string(images.size()) +
                          " images for a source of " + std::to_string(n) + " vertices");
   RefineStats stats;
-  if (options.iterations == 0 || n == 0 || source.num_faces() == 0) return stats;
+  const bool flags_given = flipped && flipped->size() == static_cast<size_t>(source.num_faces());
+  if (options.iterations == 0 || n == 0 || source.num_faces() == 0) {
+    if (flipped && !flags_given)
+      count_flipped_images(source.F, images, tree, target_normals, flipped);
+    return stats;
+  }
 
   const double area_s = surface_area(source), area_t = surface_area(target);
   if (!(area_s > 0) || !(area_t > 0)) throw AlgorithmError("refine_map: zero-area mesh");
@@ -172,18 +181,53 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     const Eigen::Vector3d p0 = Vs.row(F(f, 0)), p1 = Vs.row(F(f, 1)), p2 = Vs.row(F(f, 2));
     min_area2(f) = std::pow(kCollapsedArea * (p1 - p0).cross(p2 - p0).norm(), 2);
   }
+  auto area2 = [&](int f) {
+    const Eigen::Vector3d& a = images[static_cast<size_t>(F(f, 0))].point;
+    return (images[static_cast<size_t>(F(f, 1))].point - a)
+        .cross(images[static_cast<size_t>(F(f, 2))].point - a)
+        .squaredNorm();
+  };
   std::vector<char> bad(static_cast<size_t>(nf), 0);
   std::vector<int> hint(static_cast<size_t>(nf), -1);
   for_chunks(nf, options.threads, [&](int b, int e, int) {
-    for (int f = b; f < e; ++f)
-      bad[static_cast<size_t>(f)] =
-          bad_face(F, f, images, min_area2, tree, target_normals, hint[static_cast<size_t>(f)]) ? 1
-                                                                                                : 0;
+    for (int f = b; f < e; ++f) {
+      // A face that is not collapsed has area, so its flipped_image_faces flag is bad_face's.
+      if (flags_given)
+        bad[static_cast<size_t>(f)] =
+            !(area2(f) > min_area2(f)) ? 1 : (*flipped)[static_cast<size_t>(f)];
+      else
+        bad[static_cast<size_t>(f)] =
+            bad_face(F, f, images, min_area2, tree, target_normals, hint[static_cast<size_t>(f)])
+                ? 1
+                : 0;
+    }
   });
+  // flipped_image_faces of the final images from the bad flags: zero-area faces are not
+  // flipped there, faces bad but not collapsed are, collapsed ones with area are tested.
+  auto flipped_from_bad = [&] {
+    if (!flipped) return;
+    flipped->assign(static_cast<size_t>(nf), 0);
+    for_chunks(nf, options.threads, [&](int b, int e, int) {
+      for (int f = b; f < e; ++f) {
+        if (!bad[static_cast<size_t>(f)]) continue;
+        const double a2 = area2(f);
+        if (a2 == 0.0) continue;
+        (*flipped)[static_cast<size_t>(f)] =
+            a2 > min_area2(f) || image_triangle_flipped(tree, target_normals,
+                                                        images[static_cast<size_t>(F(f, 0))].point,
+                                                        images[static_cast<size_t>(F(f, 1))].point,
+                                                        images[static_cast<size_t>(F(f, 2))].point,
+                                                        images[static_cast<size_t>(F(f, 0))].face)
+                ? 1
+                : 0;
+      }
+    });
+  };
   for (char b : bad) stats.bad_before += b;
   if (stats.bad_before > options.max_bad_fraction * nf) {
     stats.skipped = true;
     stats.bad_after = stats.bad_before;
+    if (!flags_given) flipped_from_bad();
     return stats;
   }
 
@@ -337,12 +381,13 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
       std::sort(faces.begin(), faces.end());
       faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
       check.clear();
-      for_chunks(static_cast<int>(faces.size()), options.threads, [&](int b, int e, int) {
-        for (int k = b; k < e; ++k) {
-          const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
-          now[f] = state_of(static_cast<int>(f));
-        }
-      });
+      parallel_for_chunks(static_cast<int>(faces.size()), kRecheckChunk, options.threads,
+                          [&](int b, int e, int) {
+                            for (int k = b; k < e; ++k) {
+                              const size_t f = static_cast<size_t>(faces[static_cast<size_t>(k)]);
+                              now[f] = state_of(static_cast<int>(f));
+                            }
+                          });
       for (int f : faces)
         if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)]) check.push_back(f);
       if (reverted.empty()) break;  // only faces whose corners all kept their images: bad before
@@ -461,6 +506,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     stats.energy_after = en;
   }
   for (char b : bad) stats.bad_after += b;
+  flipped_from_bad();
   double sum = 0;
   for (int i = 0; i < n; ++i) {
     const double d = (y.row(i) - y0.row(i)).norm() / edge_t;

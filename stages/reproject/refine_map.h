@@ -96,9 +96,12 @@ struct RefineStats {
 };
 
 /// source: the source mesh; target: the target mesh and tree its AABB tree; images: one point
-/// on the target per source vertex (#Vs), updated in place.
+/// on the target per source vertex (#Vs), updated in place. flipped (optional): if it holds #F
+/// flags on entry, they are taken as flipped_image_faces of the input images instead of being
+/// recomputed; on return it holds those of the output (as untangle_map's). The result does not
+/// depend on whether they were given.
 RefineStats refine_map(const RefineOptions& options, const Mesh& source, const Mesh& target,
                        const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                       std::vector<ClosestPoint>& images);
+                       std::vector<ClosestPoint>& images, std::vector<char>* flipped = nullptr);
 
 }  // namespace xparam

@@ -6,6 +6,7 @@
 
 #include "common/aabb_tree.h"
 #include "common/errors.h"
+#include "common/log.h"
 #include "common/map_orientation.h"
 
 namespace xparam {
@@ -18,28 +19,39 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
                          " positions for a source of " + std::to_string(source.num_vertices()) +
                          " vertices");
   if (!positions.allFinite()) throw AlgorithmError("run_reproject: non-finite positions");
-  AabbTree tree(target);
-  std::vector<ClosestPoint> cps = tree.closest_points(positions, options.threads);
   ReprojectResult r;
+  Stopwatch clock;
+  auto lap = [&clock](double& into) {
+    into += clock.seconds();
+    clock = Stopwatch();
+  };
+  AabbTree tree(target);
+  lap(r.seconds.tree);
+  std::vector<ClosestPoint> cps = tree.closest_points(positions, options.threads);
   for (size_t i = 0; i < cps.size(); ++i)
     r.max_distance = std::max(r.max_distance, std::sqrt(cps[i].sq_distance));
   double sum = 0;
   for (const ClosestPoint& c : cps) sum += std::sqrt(c.sq_distance);
   r.mean_distance = cps.empty() ? 0.0 : sum / static_cast<double>(cps.size());
   const Eigen::MatrixXd normals = face_unit_normals(target);
+  lap(r.seconds.projection);
   RefineOptions refine = options.refine;
   refine.threads = options.threads;
   // Untangle, then refine (which adds no flipped triangle by the evaluation's test); untangle
   // again only if the refined map has more flipped triangles than the untangled one (a guard:
   // measured never so far).
-  r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps);
-  r.refine = refine_map(refine, source, target, tree, normals, cps);
+  // The flipped_image_faces flags of the current images travel along, so that no step tests
+  // the whole map again to find what the previous one knew.
+  std::vector<char> flipped;
+  r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps, &flipped);
+  lap(r.seconds.untangle);
+  r.refine = refine_map(refine, source, target, tree, normals, cps, &flipped);
   if (r.refine.iterations > 0 && !r.refine.skipped && options.untangle.max_rounds > 0) {
-    const int now = count_flipped_images(source.F, cps, tree, normals);
+    const int now = static_cast<int>(std::count(flipped.begin(), flipped.end(), 1));
     r.refine_flipped_exact = now;
     if (now > r.untangle.flipped_after) {
       const UntangleStats again =
-          untangle_map(options.untangle, source, target, tree, normals, cps);
+          untangle_map(options.untangle, source, target, tree, normals, cps, &flipped);
       r.untangle.flipped_after = again.flipped_after;
       r.untangle.moved_vertices += again.moved_vertices;
       r.untangle.relocated += again.relocated;
@@ -49,10 +61,13 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
       r.untangle.flipped_after = now;
     }
   }
+  lap(r.seconds.refine);
   if (options.untangle.max_rounds > 0 && r.untangle.flipped_after > 0) {
-    r.joint = relocate_corners_jointly(options.untangle, source, target, tree, normals, cps);
+    r.joint =
+        relocate_corners_jointly(options.untangle, source, target, tree, normals, cps, &flipped);
     r.untangle.flipped_after = r.joint.flipped_after;
   }
+  lap(r.seconds.joint);
   const int n = static_cast<int>(positions.rows());
   r.map.target_face.resize(static_cast<size_t>(n));
   r.map.bary.resize(static_cast<size_t>(n));

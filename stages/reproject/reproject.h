@@ -30,6 +30,11 @@ struct ReprojectResult {
   int refine_flipped_exact = -1;  ///< flipped image triangles after the refinement (-1: not run)
   UntangleStats untangle;
   JointRelocationStats joint;  ///< the last step, on what untangling and refinement leave
+  /// Wall-clock seconds of each step, for the log (not written to the map: outputs stay
+  /// deterministic).
+  struct Seconds {
+    double tree = 0, projection = 0, untangle = 0, refine = 0, joint = 0;
+  } seconds;
 };
 
 /// positions: #Vs by 3 deformed source vertices; source: the source mesh (#Vs vertices; its
