@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "common/errors.h"
 
@@ -36,27 +37,41 @@ int EdgeWeights::find(int i, int j) const {
 }
 
 EdgeWeights mesh_adjacency(const Eigen::MatrixXi& F, int n) {
-  std::vector<std::vector<int>> adj(static_cast<size_t>(n));
   for (int f = 0; f < F.rows(); ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = F(f, k), b = F(f, (k + 1) % 3);
       if (a < 0 || a >= n || b < 0 || b >= n)
         throw AlgorithmError("mesh_adjacency: face " + std::to_string(f) +
                              " has a vertex index out of range");
-      adj[static_cast<size_t>(a)].push_back(b);
-      adj[static_cast<size_t>(b)].push_back(a);
+    }
+  // Every face side a-b lists b at a and a at b: counted, placed in one flat array (a vertex's
+  // entries contiguous), then sorted and made unique per vertex. (Flat instead of a vector per
+  // vertex: a tenth of the allocations, a third of the time on the 19k horse.)
+  std::vector<int> start(static_cast<size_t>(n) + 1, 0);
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      ++start[static_cast<size_t>(F(f, k)) + 1];
+      ++start[static_cast<size_t>(F(f, (k + 1) % 3)) + 1];
+    }
+  for (int i = 0; i < n; ++i) start[static_cast<size_t>(i) + 1] += start[static_cast<size_t>(i)];
+  std::vector<int> all(static_cast<size_t>(start.back()));
+  std::vector<int> next(start.begin(), start.end() - 1);
+  for (int f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = F(f, k), b = F(f, (k + 1) % 3);
+      all[static_cast<size_t>(next[static_cast<size_t>(a)]++)] = b;
+      all[static_cast<size_t>(next[static_cast<size_t>(b)]++)] = a;
     }
   EdgeWeights w;
   w.offset.assign(static_cast<size_t>(n) + 1, 0);
+  w.neighbor.reserve(all.size() / 2 + 1);
   for (int i = 0; i < n; ++i) {
-    auto& a = adj[static_cast<size_t>(i)];
-    std::sort(a.begin(), a.end());
-    a.erase(std::unique(a.begin(), a.end()), a.end());
-    w.offset[static_cast<size_t>(i) + 1] =
-        w.offset[static_cast<size_t>(i)] + static_cast<int>(a.size());
+    const auto b = all.begin() + start[static_cast<size_t>(i)];
+    const auto e = all.begin() + start[static_cast<size_t>(i) + 1];
+    std::sort(b, e);
+    w.neighbor.insert(w.neighbor.end(), b, std::unique(b, e));
+    w.offset[static_cast<size_t>(i) + 1] = static_cast<int>(w.neighbor.size());
   }
-  w.neighbor.reserve(static_cast<size_t>(w.offset.back()));
-  for (const auto& a : adj) w.neighbor.insert(w.neighbor.end(), a.begin(), a.end());
   w.weight.assign(w.neighbor.size(), 0.0);
   w.reverse.assign(w.neighbor.size(), -1);
   for (int i = 0; i < n; ++i)

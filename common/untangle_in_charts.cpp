@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <memory>
 #include <string>
 #include <utility>
 
@@ -84,61 +85,36 @@ Eigen::Vector2d closest_in_polygon(const std::vector<Eigen::Vector2d>& poly,
   return best;
 }
 
-// Face -> face across the edge (F(f, k), F(f, k+1)), -1 on an open edge.
-std::vector<std::array<int, 3>> face_adjacency(const Eigen::MatrixXi& F) {
-  const int nf = static_cast<int>(F.rows());
-  std::vector<std::array<int, 3>> adj(static_cast<size_t>(nf), {-1, -1, -1});
-  struct HalfEdge {
-    int lo, hi, face, k;
-  };
-  std::vector<HalfEdge> he;
-  he.reserve(static_cast<size_t>(3 * nf));
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = F(f, k), b = F(f, (k + 1) % 3);
-      he.push_back({std::min(a, b), std::max(a, b), f, k});
-    }
-  std::sort(he.begin(), he.end(), [](const HalfEdge& x, const HalfEdge& y) {
-    return x.lo != y.lo ? x.lo < y.lo : x.hi != y.hi ? x.hi < y.hi : x.face < y.face;
-  });
-  for (size_t i = 0; i + 1 < he.size(); ++i) {
-    // Only edges with exactly two faces get neighbours (the loaders refuse non-manifold meshes).
-    if (he[i].lo != he[i + 1].lo || he[i].hi != he[i + 1].hi) continue;
-    if (i + 2 < he.size() && he[i + 2].lo == he[i].lo && he[i + 2].hi == he[i].hi) continue;
-    if (i > 0 && he[i - 1].lo == he[i].lo && he[i - 1].hi == he[i].hi) continue;
-    adj[static_cast<size_t>(he[i].face)][static_cast<size_t>(he[i].k)] = he[i + 1].face;
-    adj[static_cast<size_t>(he[i + 1].face)][static_cast<size_t>(he[i + 1].k)] = he[i].face;
-  }
-  return adj;
-}
-
 class ChartUntangler {
  public:
   ChartUntangler(const ChartUntangleOptions& options, const Mesh& source, const Mesh& target,
                  const AabbTree& tree, const Eigen::MatrixXd& normals,
-                 std::vector<ClosestPoint>& images)
+                 std::vector<ClosestPoint>& images, const UntangleGeometry& geometry,
+                 const std::vector<char>* flipped)
       : opt_(options),
         S_(source),
         T_(target),
         tree_(tree),
         N_(normals),
         img_(images),
-        sf_(source.F, source.num_vertices()),
-        tf_(target.F, target.num_vertices()),
-        tadj_(face_adjacency(target.F)),
-        w_(mean_value_weights(source.V, source.F)),
+        sf_(geometry.source_faces),
+        tf_(geometry.target_faces),
+        tadj_(geometry.target_adjacency),
+        w_(geometry.weights),
         vmark_(static_cast<size_t>(source.num_vertices()), 0),
         slot_(static_cast<size_t>(source.num_vertices()), -1),
         fmark_(static_cast<size_t>(target.num_faces()), 0),
         local_face_(static_cast<size_t>(target.num_faces()), -1),
         tvert_(static_cast<size_t>(target.num_vertices()), -1),
         smark_(static_cast<size_t>(source.num_faces()), 0) {
-    normalize_rows(w_);
     budget_ = static_cast<long long>(options.work_budget) *
               std::max(source.num_vertices(), target.num_vertices());
-    target_edge_ = mean_edge_length(target);
-    // bad(f) for every face: the flip flags on all cores, plus the zero-area images.
-    count_flipped_images(source.F, images, tree, normals, &flags_);
+    target_edge_ = geometry.target_mean_edge;
+    // bad(f) for every face: the flip flags (given, or on all cores), plus the zero-area images.
+    if (flipped && flipped->size() == static_cast<size_t>(source.num_faces()))
+      flags_ = *flipped;
+    else
+      count_flipped_images(source.F, images, tree, normals, &flags_);
     for (int f = 0; f < source.num_faces(); ++f) {
       const Eigen::Vector3d& a = img_[static_cast<size_t>(S_.F(f, 0))].point;
       const Eigen::Vector3d& b = img_[static_cast<size_t>(S_.F(f, 1))].point;
@@ -907,9 +883,9 @@ class ChartUntangler {
   const AabbTree& tree_;
   const Eigen::MatrixXd& N_;
   std::vector<ClosestPoint>& img_;
-  VertexFaces sf_, tf_;
-  std::vector<std::array<int, 3>> tadj_;
-  EdgeWeights w_;
+  const VertexFaces &sf_, &tf_;
+  const std::vector<std::array<int, 3>>& tadj_;
+  const EdgeWeights& w_;
   std::vector<char> flags_;
   std::vector<int> vmark_, slot_, fmark_, local_face_, tvert_, smark_, cmark_, dmark_;
   double target_edge_ = 0;  // mean edge length of the target
@@ -927,7 +903,9 @@ class ChartUntangler {
 ChartUntangleStats untangle_in_charts(const ChartUntangleOptions& options, const Mesh& source,
                                       const Mesh& target, const AabbTree& tree,
                                       const Eigen::MatrixXd& target_normals,
-                                      std::vector<ClosestPoint>& images) {
+                                      std::vector<ClosestPoint>& images,
+                                      const UntangleGeometry* geometry,
+                                      const std::vector<char>* flipped) {
   if (static_cast<int>(images.size()) != source.num_vertices())
     throw AlgorithmError("untangle_in_charts: " + std::to_string(images.size()) + " images for " +
                          std::to_string(source.num_vertices()) + " source vertices");
@@ -939,8 +917,15 @@ ChartUntangleStats untangle_in_charts(const ChartUntangleOptions& options, const
         "kernel_passes >= 1, 0 <= margin < 0.5)");
   ChartUntangleStats st;
   if (options.attempts == 0 || source.num_faces() == 0) return st;
+  if (geometry && !geometry->fits(source, target))
+    throw AlgorithmError("untangle_in_charts: the shared geometry was built for other meshes");
   const std::vector<ClosestPoint> input = images;
-  ChartUntangler u(options, source, target, tree, target_normals, images);
+  std::unique_ptr<UntangleGeometry> own;
+  if (!geometry) {
+    own = std::make_unique<UntangleGeometry>(source, target);
+    geometry = own.get();
+  }
+  ChartUntangler u(options, source, target, tree, target_normals, images, *geometry, flipped);
   st.flipped_before = u.flips();
   if (st.flipped_before > 0) u.run(&st);
   st.work = u.work();

@@ -24,6 +24,7 @@
 
 #include "common/aabb_tree.h"
 #include "common/mesh.h"
+#include "common/untangle_geometry.h"
 
 namespace xparam {
 
@@ -90,10 +91,15 @@ struct ChartUntangleStats {
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh
 /// and tree its AABB tree; target_normals: #F(target) by 3 unit face normals; images: one point
-/// on the target per source vertex (#Vs), updated in place.
+/// on the target per source vertex (#Vs), updated in place. geometry (optional): built from the
+/// same meshes and shared with the other untangling steps (built here if null). flipped
+/// (optional, #F): flipped_image_faces of the input images, if the caller has them. The result
+/// does not depend on whether either is given.
 ChartUntangleStats untangle_in_charts(const ChartUntangleOptions& options, const Mesh& source,
                                       const Mesh& target, const AabbTree& tree,
                                       const Eigen::MatrixXd& target_normals,
-                                      std::vector<ClosestPoint>& images);
+                                      std::vector<ClosestPoint>& images,
+                                      const UntangleGeometry* geometry = nullptr,
+                                      const std::vector<char>* flipped = nullptr);
 
 }  // namespace xparam

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 
 #include "common/errors.h"
@@ -219,9 +220,11 @@ int relocate(const UntangleOptions& options, const Mesh& source, const Mesh& tar
 // One pass: charts, smoothing/relocation rounds, charts again.
 // flags: if sized #F on entry, flipped_image_faces of `images` (not recomputed); on return,
 // those of the result.
+// geometry: shared, or null (then built here when needed).
 UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                             const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                            std::vector<ClosestPoint>& images, std::vector<char>& flags) {
+                            std::vector<ClosestPoint>& images, std::vector<char>& flags,
+                            const UntangleGeometry* geometry) {
   const int nv = source.num_vertices();
   if (static_cast<int>(images.size()) != nv)
     throw AlgorithmError("untangle_map: " + std::to_string(images.size()) + " images for " +
@@ -243,15 +246,25 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
   const std::vector<ClosestPoint> input = images;
   // Charts first (they unfold whole tangles at once), the rounds on what they leave, then the
   // charts again on what the rounds leave.
-  st.chart = untangle_in_charts(options.chart, source, target, tree, target_normals, images);
+  std::unique_ptr<UntangleGeometry> own;
+  auto shared = [&]() -> const UntangleGeometry& {
+    if (!geometry) {
+      own = std::make_unique<UntangleGeometry>(source, target);
+      geometry = own.get();
+    }
+    return *geometry;
+  };
+  // (Without attempts the charts only check their options: no geometry needed.)
+  st.chart = untangle_in_charts(options.chart, source, target, tree, target_normals, images,
+                                options.chart.attempts > 0 ? &shared() : nullptr, &flags);
   // Without attempts the charts leave the images as they are.
   int flips = options.chart.attempts > 0
                   ? count_flipped_images(source.F, images, tree, target_normals, &flags)
                   : st.flipped_before;
   auto finish = [&] {
     if (st.chart.flipped_after > 0 && flips > 0) {
-      const ChartUntangleStats again =
-          untangle_in_charts(options.chart, source, target, tree, target_normals, images);
+      const ChartUntangleStats again = untangle_in_charts(options.chart, source, target, tree,
+                                                          target_normals, images, &shared());
       st.chart.clusters += again.clusters;
       st.chart.accepted += again.accepted;
       st.chart.skipped_not_disk += again.skipped_not_disk;
@@ -273,11 +286,10 @@ UntangleStats untangle_pass(const UntangleOptions& options, const Mesh& source, 
   };
   if (flips == 0 || options.max_rounds == 0) return finish();
 
-  EdgeWeights w = mean_value_weights(source.V, source.F);
-  normalize_rows(w);
-  const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
+  const EdgeWeights& w = shared().weights;
+  const VertexFaces &sf = geometry->source_faces, &tf = geometry->target_faces;
   long long queries = 0;
-  double target_edge = mean_edge_length(target);
+  double target_edge = geometry->target_mean_edge;
   if (!(target_edge > 0)) target_edge = 1.0;
   const long long budget =
       std::max(static_cast<long long>(options.query_budget) * std::max(nv, target.num_vertices()),
@@ -375,7 +387,8 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
                                               const Mesh& target, const AabbTree& tree,
                                               const Eigen::MatrixXd& target_normals,
                                               std::vector<ClosestPoint>& images,
-                                              const std::vector<char>* flipped_in) {
+                                              const std::vector<char>* flipped_in,
+                                              const UntangleGeometry* geometry) {
   const int nv = source.num_vertices();
   if (static_cast<int>(images.size()) != nv)
     throw AlgorithmError("relocate_corners_jointly: " + std::to_string(images.size()) +
@@ -404,10 +417,17 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
   st.flipped_after = st.flipped_before;
   if (flipped.empty() || options.joint_sweeps == 0 || st.flipped_before > options.joint_max_faces)
     return st;
-  EdgeWeights w = mean_value_weights(source.V, source.F);
-  normalize_rows(w);
-  const VertexFaces sf(source.F, nv), tf(target.F, target.num_vertices());
-  double target_edge = mean_edge_length(target);
+  std::unique_ptr<UntangleGeometry> own;
+  if (!geometry) {
+    own = std::make_unique<UntangleGeometry>(source, target);
+    geometry = own.get();
+  } else if (!geometry->fits(source, target)) {
+    throw AlgorithmError(
+        "relocate_corners_jointly: the shared geometry was built for other meshes");
+  }
+  const EdgeWeights& w = geometry->weights;
+  const VertexFaces &sf = geometry->source_faces, &tf = geometry->target_faces;
+  double target_edge = geometry->target_mean_edge;
   if (!(target_edge > 0)) target_edge = 1.0;
   std::vector<int> seen_mark(static_cast<size_t>(target.num_faces()), -1);
   int stamp = 0;
@@ -565,11 +585,15 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
 
 UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                            const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                           std::vector<ClosestPoint>& images, std::vector<char>* flipped) {
+                           std::vector<ClosestPoint>& images, std::vector<char>* flipped,
+                           const UntangleGeometry* geometry) {
+  if (geometry && !geometry->fits(source, target))
+    throw AlgorithmError("untangle_map: the shared geometry was built for other meshes");
   const std::vector<ClosestPoint> input = images;
   std::vector<char> flags;
   if (flipped && flipped->size() == static_cast<size_t>(source.num_faces())) flags = *flipped;
-  UntangleStats st = untangle_pass(options, source, target, tree, target_normals, images, flags);
+  UntangleStats st =
+      untangle_pass(options, source, target, tree, target_normals, images, flags, geometry);
   st.passes = 1;
   UntangleOptions again_options = options;
   again_options.chart.attempts = 0;
@@ -579,7 +603,7 @@ UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, c
     const std::vector<ClosestPoint> previous = images;
     const std::vector<char> previous_flags = flags;
     const UntangleStats again =
-        untangle_pass(again_options, source, target, tree, target_normals, images, flags);
+        untangle_pass(again_options, source, target, tree, target_normals, images, flags, geometry);
     if (again.flipped_after > st.flipped_after) {
       images = previous;
       flags = previous_flags;

@@ -114,16 +114,19 @@ JointRelocationStats relocate_corners_jointly(const UntangleOptions& options, co
                                               const Mesh& target, const AabbTree& tree,
                                               const Eigen::MatrixXd& target_normals,
                                               std::vector<ClosestPoint>& images,
-                                              const std::vector<char>* flipped = nullptr);
+                                              const std::vector<char>* flipped = nullptr,
+                                              const UntangleGeometry* geometry = nullptr);
 
 /// source: the source mesh (its geometry gives the mean-value weights); target: the target mesh
 /// and tree its AABB tree; target_normals: #F(target) by 3 unit face normals; images: one point
 /// on the target per source vertex (#Vs), updated in place. flipped (optional): if it holds #F
 /// flags on entry, they are taken as flipped_image_faces of the input images instead of being
 /// recomputed (a full-map test; the caller often has them); on return it holds those of the
-/// output. The result does not depend on whether they were given.
+/// output. geometry (optional): UntangleGeometry of the same meshes, shared between calls
+/// (built inside, when needed, if null). The result does not depend on whether either is given.
 UntangleStats untangle_map(const UntangleOptions& options, const Mesh& source, const Mesh& target,
                            const AabbTree& tree, const Eigen::MatrixXd& target_normals,
-                           std::vector<ClosestPoint>& images, std::vector<char>* flipped = nullptr);
+                           std::vector<ClosestPoint>& images, std::vector<char>* flipped = nullptr,
+                           const UntangleGeometry* geometry = nullptr);
 
 }  // namespace xparam

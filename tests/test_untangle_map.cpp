@@ -314,3 +314,28 @@ TEST(UntangleMap, KnownFlagsGiveTheSameResultAndComeBackUpToDate) {
     EXPECT_EQ(none, fresh) << "rounds " << rounds << ": flags computed inside differ";
   }
 }
+
+TEST(UntangleMap, SharedGeometryGivesTheSameResultAndMustFit) {
+  CapsuleIdentity fixture;
+  auto& [m, tree, n, img] = fixture;
+  double edge = 0, r = 0;
+  Eigen::Vector3d pc;
+  ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
+  std::vector<ClosestPoint> a = img, b = img;
+  const UntangleStats sa = untangle_map(UntangleOptions(), m, m, tree, n, a);
+  const UntangleGeometry geometry(m, m);
+  const UntangleStats sb = untangle_map(UntangleOptions(), m, m, tree, n, b, nullptr, &geometry);
+  EXPECT_EQ(sa.flipped_after, sb.flipped_after) << "the shared geometry changed the result";
+  EXPECT_EQ(sa.moved_vertices, sb.moved_vertices) << "the shared geometry changed the result";
+  for (size_t v = 0; v < a.size(); ++v)
+    ASSERT_TRUE(a[v].face == b[v].face && a[v].point == b[v].point)
+        << "vertex " << v << " differs with the shared geometry";
+  CapsuleOptions shorter;
+  shorter.length = 1.0;
+  const Mesh other = make_capsule(shorter).mesh;
+  ASSERT_NE(other.num_vertices(), m.num_vertices()) << "the other capsule should differ in size";
+  const UntangleGeometry wrong(other, other);
+  std::vector<ClosestPoint> c = img;
+  EXPECT_THROW(untangle_map(UntangleOptions(), m, m, tree, n, c, nullptr, &wrong), AlgorithmError)
+      << "a geometry built for other meshes must be refused";
+}

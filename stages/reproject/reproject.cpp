@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 
 #include "common/aabb_tree.h"
@@ -43,7 +44,15 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   // The flipped_image_faces flags of the current images travel along, so that no step tests
   // the whole map again to find what the previous one knew.
   std::vector<char> flipped;
-  r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps, &flipped);
+  const int flipped_at_start = count_flipped_images(source.F, cps, tree, normals, &flipped);
+  // The meshes' untangling geometry, built once if any step needs it.
+  std::optional<UntangleGeometry> geometry;
+  auto shared = [&]() -> const UntangleGeometry* {
+    if (!geometry) geometry.emplace(source, target);
+    return &*geometry;
+  };
+  r.untangle = untangle_map(options.untangle, source, target, tree, normals, cps, &flipped,
+                            flipped_at_start > 0 ? shared() : nullptr);
   lap(r.seconds.untangle);
   r.refine = refine_map(refine, source, target, tree, normals, cps, &flipped);
   if (r.refine.iterations > 0 && !r.refine.skipped && options.untangle.max_rounds > 0) {
@@ -51,7 +60,7 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
     r.refine_flipped_exact = now;
     if (now > r.untangle.flipped_after) {
       const UntangleStats again =
-          untangle_map(options.untangle, source, target, tree, normals, cps, &flipped);
+          untangle_map(options.untangle, source, target, tree, normals, cps, &flipped, shared());
       r.untangle.flipped_after = again.flipped_after;
       r.untangle.moved_vertices += again.moved_vertices;
       r.untangle.relocated += again.relocated;
@@ -63,8 +72,8 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   }
   lap(r.seconds.refine);
   if (options.untangle.max_rounds > 0 && r.untangle.flipped_after > 0) {
-    r.joint =
-        relocate_corners_jointly(options.untangle, source, target, tree, normals, cps, &flipped);
+    r.joint = relocate_corners_jointly(options.untangle, source, target, tree, normals, cps,
+                                       &flipped, shared());
     r.untangle.flipped_after = r.joint.flipped_after;
   }
   lap(r.seconds.joint);
