@@ -1,5 +1,7 @@
 // xparam-reproject: projects the smoothed source vertices onto the target surface and writes
 // the final map (map.json) and the source connectivity at the mapped positions (PLY).
+#include <future>
+
 #include "common/cli.h"
 #include "common/load_mesh.h"
 #include "common/log.h"
@@ -103,14 +105,20 @@ int main(int argc, char** argv) {
                   "... largest move of an image per iteration (mean target edges)");
   return stage.run(argc, argv, [&] {
     Stopwatch clock;
-    LoadedMesh T = load_mesh(tgt_path);
-    json sdoc = read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
+    // The three inputs are read at once; each get() reports its error where the read was.
+    auto target_future = std::async(std::launch::async, [&] { return load_mesh(tgt_path); });
+    auto smoothed_future = std::async(std::launch::async, [&] {
+      return read_json_document(smoothed_path, "smoothed", kSmoothedSchemaMajor);
+    });
+    auto source_future = std::async(std::launch::async, [&] { return load_mesh(src_path); });
+    LoadedMesh T = target_future.get();
+    json sdoc = smoothed_future.get();
     require_made_from(sdoc, smoothed_path, "target_mesh", tgt_path, T.sha256);
     SmoothedPositions sm = smoothed_from_json(sdoc, smoothed_path);
     if (sm.target_vertices != T.mesh.num_vertices() || sm.target_faces != T.mesh.num_faces())
       throw InvalidInputError(smoothed_path,
                               "was made for a target of another size than " + tgt_path);
-    LoadedMesh S = load_mesh(src_path);
+    LoadedMesh S = source_future.get();
     require_made_from(sdoc, smoothed_path, "source_mesh", src_path, S.sha256);
     if (S.mesh.num_vertices() != sm.source_vertices)
       throw InvalidInputError(smoothed_path, "has " + std::to_string(sm.source_vertices) +

@@ -1,6 +1,7 @@
 // xparam-segment: consistent segmentation of the source and target meshes into disk-like part
 // pairs with overlapping boundaries and matching points (thesis §3.3, §3.4.1).
 #include <fstream>
+#include <future>
 #include <sstream>
 
 #include "common/atomic_write.h"
@@ -124,13 +125,22 @@ int main(int argc, char** argv) {
 
   return stage.run(argc, argv, [&] {
     Stopwatch clock;
-    const LoadedMesh sm = load_mesh(source_mesh, MeshLoadOptions());
-    const LoadedMesh tm = load_mesh(target_mesh, MeshLoadOptions());
+    // The meshes and the match are read at once; each get() reports its error where the read
+    // was.
+    auto source_future =
+        std::async(std::launch::async, [&] { return load_mesh(source_mesh, MeshLoadOptions()); });
+    auto target_future =
+        std::async(std::launch::async, [&] { return load_mesh(target_mesh, MeshLoadOptions()); });
+    auto match_future = std::async(std::launch::async, [&] {
+      return read_json_document(match_path, "match", kMatchSchemaMajor);
+    });
+    const LoadedMesh sm = source_future.get();
+    const LoadedMesh tm = target_future.get();
     if (sm.report.changed()) log_verbose(source_mesh + ": " + sm.report.summary());
     if (tm.report.changed()) log_verbose(target_mesh + ": " + tm.report.summary());
     const SkeletonInput ss = read_skeleton(source_skel, sm, "--source-mesh");
     const SkeletonInput ts = read_skeleton(target_skel, tm, "--target-mesh");
-    const json match_doc = read_json_document(match_path, "match", kMatchSchemaMajor);
+    const json match_doc = match_future.get();
     require_made_from(match_doc, match_path, "source_skeleton", ss.path, ss.sha256);
     require_made_from(match_doc, match_path, "target_skeleton", ts.path, ts.sha256);
     const SkeletonMatch match = parse_fields(match_path, [&] {

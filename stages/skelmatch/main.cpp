@@ -1,5 +1,6 @@
 // xparam-skelmatch: skeleton-to-skeleton correspondence (schema xparam.match/1).
 #include <fstream>
+#include <future>
 #include <sstream>
 
 #include "common/cli.h"
@@ -31,8 +32,8 @@ LoadedSkeleton load_skeleton(const std::string& path) {
 
 // Checks that `skel` (read from skel_path) was computed on the mesh at mesh_path.
 void check_mesh(const LoadedSkeleton& skel, const std::string& skel_path,
-                const std::string& mesh_path, const std::string& role, Provenance& prov) {
-  LoadedMesh lm = load_mesh(mesh_path, MeshLoadOptions());
+                const std::string& mesh_path, const LoadedMesh& lm, const std::string& role,
+                Provenance& prov) {
   const std::string sha = lm.sha256.empty() ? sha256_file(mesh_path) : lm.sha256;
   require_made_from(skel.doc, skel_path, "mesh", mesh_path, sha);
   if (lm.mesh.num_vertices() != skel.skeleton.mesh_vertices)
@@ -155,12 +156,26 @@ int main(int argc, char** argv) {
           "--search-budget must be at least 1");
 
     Provenance prov("xparam-skelmatch", json(opt));
-    LoadedSkeleton src = load_skeleton(source_path);
-    LoadedSkeleton tgt = load_skeleton(target_path);
+    // The inputs are read at once; each get() reports its error where the read was.
+    auto source_future = std::async(std::launch::async, [&] { return load_skeleton(source_path); });
+    auto target_future = std::async(std::launch::async, [&] { return load_skeleton(target_path); });
+    auto mesh_future = [](const std::string& path) {
+      return std::async(std::launch::async, [path] {
+        return path.empty() ? LoadedMesh() : load_mesh(path, MeshLoadOptions());
+      });
+    };
+    auto source_mesh_future = mesh_future(source_mesh);
+    auto target_mesh_future = mesh_future(target_mesh);
+    LoadedSkeleton src = source_future.get();
+    LoadedSkeleton tgt = target_future.get();
     prov.add_input("source_skeleton", source_path);
     prov.add_input("target_skeleton", target_path);
-    if (!source_mesh.empty()) check_mesh(src, source_path, source_mesh, "source_mesh", prov);
-    if (!target_mesh.empty()) check_mesh(tgt, target_path, target_mesh, "target_mesh", prov);
+    const LoadedMesh source_loaded = source_mesh_future.get();
+    if (!source_mesh.empty())
+      check_mesh(src, source_path, source_mesh, source_loaded, "source_mesh", prov);
+    const LoadedMesh target_loaded = target_mesh_future.get();
+    if (!target_mesh.empty())
+      check_mesh(tgt, target_path, target_mesh, target_loaded, "target_mesh", prov);
     ManualPairs manual;
     if (!manual_path.empty()) {
       manual = load_manual(manual_path);

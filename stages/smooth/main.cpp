@@ -1,4 +1,6 @@
 // xparam-smooth: stitches the relaxed part maps into one continuous map (thesis §3.5).
+#include <future>
+
 #include "common/cli.h"
 #include "common/load_mesh.h"
 #include "common/log.h"
@@ -25,15 +27,24 @@ int main(int argc, char** argv) {
   return stage.run(argc, argv, [&] {
     if (!(opt.hint_weight > 0)) throw UsageError("--hint-weight must be positive");
     if (opt.grow_rings < 0) throw UsageError("--grow-rings must be >= 0");
-    LoadedMesh S = load_mesh(src_path), T = load_mesh(tgt_path);
-    json parts_doc = read_json_document(parts_path, "parts", kPartsSchemaMajor);
+    // The inputs are read at once; each get() reports its error where the read was.
+    auto source_future = std::async(std::launch::async, [&] { return load_mesh(src_path); });
+    auto target_future = std::async(std::launch::async, [&] { return load_mesh(tgt_path); });
+    auto parts_future = std::async(std::launch::async, [&] {
+      return read_json_document(parts_path, "parts", kPartsSchemaMajor);
+    });
+    auto partmap_future = std::async(std::launch::async, [&] {
+      return read_json_document(partmap_path, "partmap", kPartMapSchemaMajor);
+    });
+    LoadedMesh S = source_future.get(), T = target_future.get();
+    json parts_doc = parts_future.get();
     require_made_from(parts_doc, parts_path, "source_mesh", src_path, S.sha256);
     require_made_from(parts_doc, parts_path, "target_mesh", tgt_path, T.sha256);
     Segmentation seg = parse_fields(parts_path, [&] { return segmentation_from_json(parts_doc, parts_path); });
     if (seg.source_vertices != S.mesh.num_vertices() || seg.target_vertices != T.mesh.num_vertices())
       throw InvalidInputError(parts_path, "was made for meshes of other sizes than " + src_path +
                                               " and " + tgt_path);
-    json pm_doc = read_json_document(partmap_path, "partmap", kPartMapSchemaMajor);
+    json pm_doc = partmap_future.get();
     require_made_from(pm_doc, partmap_path, "parts", parts_path, sha256_file(parts_path));
     PartMapSet maps = parse_fields(partmap_path, [&] { return partmap_from_json(pm_doc, partmap_path); });
     if (maps.parts.size() != seg.parts.size() || maps.source_vertices != S.mesh.num_vertices())
