@@ -4,6 +4,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <string>
 #include <thread>
 
@@ -243,6 +244,10 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   const Eigen::VectorXd rel_area = areas / mean_area;
   const Eigen::VectorXd pull = w_t * rel_area;
   const Eigen::VectorXd pull_n = w_n * rel_area;
+  // The target's face neighbourhoods (for closest_point_near) are built on another core while
+  // the system is assembled and factorised.
+  auto nb_future =
+      std::async(std::launch::async, [&target] { return TargetNeighbourhood(target); });
   const Eigen::SparseMatrix<double> L = -cotangent_laplacian(Vs, F);
   Eigen::SparseMatrix<double> A = L;
   const double w_pre = anisotropic ? std::sqrt(w_t * w_n) : w_t;
@@ -307,7 +312,7 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
 
   stats.energy_before = local_step(y);
   const VertexFaces adjacency(F, n);
-  const TargetNeighbourhood nb(target);
+  const TargetNeighbourhood nb = nb_future.get();
   // Projects the solve's positions x onto the target (cand) and undoes every move that turns a
   // face bad (now: the faces' new states).
   auto project_guarded = [&](const Eigen::MatrixXd& x, std::vector<ClosestPoint>& cand,
@@ -357,24 +362,56 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
     // A corner of a face that turns bad first retreats halfway (re-projected near its old
     // image; options.half_steps), and only if that still leaves a bad face keeps its image.
     std::vector<char> halved(options.half_steps ? static_cast<size_t>(n) : 0, 0);
+    // Per round, the corners of the faces that turned bad: met once and not halved before, a
+    // corner is halved; met again in the round (or halved before), it keeps its image. The
+    // halved positions are projected on all cores (a serial walk over the faces decides what
+    // happens to each corner first; the outcome does not depend on the order of the walk).
+    std::vector<int> met(static_cast<size_t>(n), 0);  // encounters in this round
+    std::vector<int> halving;                         // corners to halve, first meeting order
+    std::vector<ClosestPoint> halved_to;
     while (!check.empty()) {
       std::vector<int> reverted;
+      halving.clear();
       for (int f : check)
         if (now[static_cast<size_t>(f)] && !bad[static_cast<size_t>(f)])
           for (int k = 0; k < 3; ++k) {
             const int v = F(f, k);
             ClosestPoint& c = cand[static_cast<size_t>(v)];
             const ClosestPoint& o = images[static_cast<size_t>(v)];
-            if (c.face != o.face || c.point != o.point) {
-              if (options.half_steps && !halved[static_cast<size_t>(v)]) {
-                halved[static_cast<size_t>(v)] = 1;
-                c = closest_point_near(tree, nb, 0.5 * (c.point + o.point), o.face);
-              } else {
-                c = o;
-              }
+            if (c.face == o.face && c.point == o.point) continue;
+            if (++met[static_cast<size_t>(v)] > 1) continue;  // settled after the walk
+            if (options.half_steps && !halved[static_cast<size_t>(v)]) {
+              halved[static_cast<size_t>(v)] = 1;
+              halving.push_back(v);
+            } else {
+              c = o;
               reverted.push_back(v);
             }
           }
+      halved_to.resize(halving.size());
+      parallel_for_chunks(
+          static_cast<int>(halving.size()), kRecheckChunk, options.threads, [&](int b, int e, int) {
+            for (int h = b; h < e; ++h) {
+              const int v = halving[static_cast<size_t>(h)];
+              const ClosestPoint& o = images[static_cast<size_t>(v)];
+              halved_to[static_cast<size_t>(h)] = closest_point_near(
+                  tree, nb, 0.5 * (cand[static_cast<size_t>(v)].point + o.point), o.face);
+            }
+          });
+      for (size_t h = 0; h < halving.size(); ++h) {
+        const int v = halving[h];
+        ClosestPoint& c = cand[static_cast<size_t>(v)];
+        const ClosestPoint& o = images[static_cast<size_t>(v)];
+        c = halved_to[h];
+        reverted.push_back(v);
+        // Met again after the halving: the halved image is undone too (if it differs).
+        if (met[static_cast<size_t>(v)] > 1 && (c.face != o.face || c.point != o.point)) {
+          c = o;
+          reverted.push_back(v);
+        }
+      }
+      for (int f : check)
+        for (int k = 0; k < 3; ++k) met[static_cast<size_t>(F(f, k))] = 0;
       stats.reverted += static_cast<int>(reverted.size());
       std::vector<int> faces;
       for (int v : reverted) adjacency.each(v, [&](int f) { faces.push_back(f); });
@@ -398,16 +435,32 @@ RefineStats refine_map(const RefineOptions& options, const Mesh& source, const M
   std::vector<Eigen::MatrixXd> dG, dF;
   Eigen::MatrixXd g_prev, f_prev;
   bool have_prev = false;
+  // The rotated source edges of every face, then their sums per vertex: each vertex adds its
+  // faces' terms in ascending face and side order (the order of a serial loop over the faces),
+  // so the sums do not depend on the thread count.
+  std::vector<Eigen::Vector3d> edge_term(static_cast<size_t>(3 * nf));
   for (int it = 0; it < options.iterations; ++it) {
-    rhs.setZero();
-    for (int f = 0; f < nf; ++f)
-      for (int k = 0; k < 3; ++k) {
-        const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
-        const Eigen::Vector3d r =
-            0.5 * cot(f, k) * (rot[static_cast<size_t>(f)] * (Vs.row(i) - Vs.row(j)).transpose());
-        rhs.row(i) += r.transpose();
-        rhs.row(j) -= r.transpose();
+    for_chunks(nf, options.threads, [&](int b, int e, int) {
+      for (int f = b; f < e; ++f)
+        for (int k = 0; k < 3; ++k) {
+          const int i = F(f, (k + 1) % 3), j = F(f, (k + 2) % 3);
+          edge_term[static_cast<size_t>(3 * f + k)] =
+              0.5 * cot(f, k) * (rot[static_cast<size_t>(f)] * (Vs.row(i) - Vs.row(j)).transpose());
+        }
+    });
+    for_chunks(n, options.threads, [&](int b, int e, int) {
+      for (int i = b; i < e; ++i) {
+        Eigen::RowVector3d sum = Eigen::RowVector3d::Zero();
+        adjacency.each(i, [&](int f) {
+          for (int k = 0; k < 3; ++k) {
+            const Eigen::Vector3d& r = edge_term[static_cast<size_t>(3 * f + k)];
+            if (F(f, (k + 1) % 3) == i) sum += r.transpose();
+            if (F(f, (k + 2) % 3) == i) sum -= r.transpose();
+          }
+        });
+        rhs.row(i) = sum;
       }
+    });
     Eigen::MatrixXd x;
     if (!anisotropic) {
       for (int i = 0; i < n; ++i) rhs.row(i) += pull(i) * y.row(i);

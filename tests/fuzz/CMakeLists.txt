@@ -34,8 +34,9 @@ add_compile_options(-Wall -Wextra -g)
 
 # Only what the readers (and make_seeds.cpp) need: the rest of common/ is not read-side code.
 set(XPARAM_COMMON_SOURCES)
-foreach(_m aabb_tree atomic_write barycentric embedding_io json_io load_mesh log map_io mesh
-           mesh_io partmap_io parts sha256 skeleton skeleton_match smoothed_io synthetic_shapes)
+foreach(_m aabb_tree atomic_write barycentric embedding_io fast_json_parse json_io load_mesh log
+           map_io mesh mesh_io partmap_io parts sha256 skeleton skeleton_match smoothed_io
+           synthetic_shapes)
   list(APPEND XPARAM_COMMON_SOURCES ${XPARAM_ROOT}/common/${_m}.cpp)
 endforeach()
 add_library(xparam_common_fuzz STATIC ${XPARAM_COMMON_SOURCES})
