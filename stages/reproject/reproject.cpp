@@ -38,9 +38,10 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   lap(r.seconds.projection);
   RefineOptions refine = options.refine;
   refine.threads = options.threads;
-  // Untangle, then refine (which adds no flipped triangle by the evaluation's test); untangle
-  // again only if the refined map has more flipped triangles than the untangled one (a guard:
-  // measured never so far).
+  // Untangle, then refine (which adds no flipped triangle by the evaluation's test), then untangle
+  // again where flipped triangles are left: the refinement has moved their surroundings, and
+  // what was stuck before may come loose (CGAL pairs cow->bull 6 -> 2, triceratops->diplodocus
+  // 8 -> 7, homer->man 22 -> 20, camel->cow 20 -> 16; tosca horse shuffle seed 1 2 -> 1).
   // The flipped_image_faces flags of the current images travel along, so that no step tests
   // the whole map again to find what the previous one knew.
   std::vector<char> flipped;
@@ -58,7 +59,7 @@ ReprojectResult run_reproject(const ReprojectOptions& options, const Mesh& sourc
   if (r.refine.iterations > 0 && !r.refine.skipped && options.untangle.max_rounds > 0) {
     const int now = static_cast<int>(std::count(flipped.begin(), flipped.end(), 1));
     r.refine_flipped_exact = now;
-    if (now > r.untangle.flipped_after) {
+    if (now > 0) {
       const UntangleStats again =
           untangle_map(options.untangle, source, target, tree, normals, cps, &flipped, shared());
       r.untangle.flipped_after = again.flipped_after;
