@@ -54,6 +54,17 @@ Eigen::MatrixXd slid(const Mesh& m, double amount, double width = 0.3) {
 
 RefineOptions on() { return RefineOptions(); }
 
+// The map of a small slide with one planted fold: a corner of face 100 reflected across the
+// midpoint of its opposite edge (75 of the capsule's 3810 triangles flip).
+std::vector<ClosestPoint> slid_with_a_fold(const Mesh& m, const AabbTree& tree) {
+  std::vector<ClosestPoint> img = images_of(slid(m, 0.2), tree);
+  const int v = m.F(100, 0), u = m.F(100, 1), w = m.F(100, 2);
+  img[static_cast<size_t>(v)] =
+      tree.closest_point(img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
+                         img[static_cast<size_t>(v)].point);
+  return img;
+}
+
 // The capsule, its tree, face normals and mean edge, and the map of a slide of 2 mean edges
 // over a bump 10 edges wide (the kind of error the stitched maps have at part boundaries); bind
 // with a structured binding.
@@ -138,15 +149,10 @@ TEST(RefineMap, IsotropicPullRelaxesThePeak) {
 }
 
 TEST(RefineMap, SkipsMapsWithManyFlips) {
-  // One planted fold: v reflected across the midpoint of its face's opposite edge.
   const Mesh m = make_capsule().mesh;
   const AabbTree tree(m);
   const Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = images_of(slid(m, 0.2), tree);
-  const int v = m.F(100, 0), u = m.F(100, 1), w = m.F(100, 2);
-  img[static_cast<size_t>(v)] =
-      tree.closest_point(img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
-                         img[static_cast<size_t>(v)].point);
+  std::vector<ClosestPoint> img = slid_with_a_fold(m, tree);
   ASSERT_GT(count_flipped_images(m.F, img, tree, n), 0) << "the planted fold should flip triangles";
   const std::vector<ClosestPoint> copy = img;
   RefineOptions strict;
@@ -268,11 +274,7 @@ TEST(RefineMap, KnownFlagsGiveTheSameResultAndComeBackUpToDate) {
   const Mesh m = make_capsule().mesh;
   const AabbTree tree(m);
   const Eigen::MatrixXd n = face_unit_normals(m);
-  std::vector<ClosestPoint> img = images_of(slid(m, 0.2), tree);
-  const int v = m.F(100, 0), u = m.F(100, 1), w = m.F(100, 2);
-  img[static_cast<size_t>(v)] =
-      tree.closest_point(img[static_cast<size_t>(u)].point + img[static_cast<size_t>(w)].point -
-                         img[static_cast<size_t>(v)].point);
+  std::vector<ClosestPoint> img = slid_with_a_fold(m, tree);
   RefineOptions o;
   o.max_bad_fraction = 0.05;
   std::vector<ClosestPoint> a = img, b = img;

@@ -68,6 +68,13 @@ int mirror_patch(const Mesh& m, const AabbTree& tree, const Eigen::MatrixXd& n,
   return patch;
 }
 
+// mirror_patch on the fixture's identity map; returns the patch's vertex count.
+int mirror_patch(CapsuleIdentity& f) {
+  double edge = 0, r = 0;
+  Eigen::Vector3d pc;
+  return mirror_patch(f.m, f.tree, f.n, f.img, &pc, &edge, &r);
+}
+
 }  // namespace
 
 TEST(MapOrientation, TriangleOrientationAgainstAPlane) {
@@ -127,10 +134,8 @@ TEST(UntangleMap, RepeatedPassesNeverAddFlips) {
   // leaves flips: further passes (from its result) may only lower the count, and are skipped when
   // more than repeat_max_fraction of the triangles are left flipped.
   CapsuleIdentity fixture;
+  ASSERT_GE(mirror_patch(fixture), 10) << "the patch should be mirrored";
   auto& [m, tree, n, img] = fixture;
-  double edge = 0, r = 0;
-  Eigen::Vector3d pc;
-  ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
   UntangleOptions one;
   one.chart.attempts = 0;
   one.max_rounds = 1;
@@ -287,10 +292,8 @@ TEST(UntangleMap, KnownFlagsGiveTheSameResultAndComeBackUpToDate) {
   // round (flips left, so a second pass and its flags are exercised) and with the defaults.
   for (const int rounds : {1, UntangleOptions().max_rounds}) {
     CapsuleIdentity fixture;
+    ASSERT_GE(mirror_patch(fixture), 10) << "the patch should be mirrored";
     auto& [m, tree, n, img] = fixture;
-    double edge = 0, r = 0;
-    Eigen::Vector3d pc;
-    ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
     UntangleOptions o;
     o.max_rounds = rounds;
     o.repeat_max_fraction = 1.0;
@@ -317,10 +320,8 @@ TEST(UntangleMap, KnownFlagsGiveTheSameResultAndComeBackUpToDate) {
 
 TEST(UntangleMap, SharedGeometryGivesTheSameResultAndMustFit) {
   CapsuleIdentity fixture;
+  ASSERT_GE(mirror_patch(fixture), 10) << "the patch should be mirrored";
   auto& [m, tree, n, img] = fixture;
-  double edge = 0, r = 0;
-  Eigen::Vector3d pc;
-  ASSERT_GE(mirror_patch(m, tree, n, img, &pc, &edge, &r), 10) << "the patch should be mirrored";
   std::vector<ClosestPoint> a = img, b = img;
   const UntangleStats sa = untangle_map(UntangleOptions(), m, m, tree, n, a);
   const UntangleGeometry geometry(m, m);
