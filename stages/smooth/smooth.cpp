@@ -2,7 +2,9 @@
 
 #include <Eigen/SparseCholesky>
 #include <algorithm>
+#include <future>
 #include <limits>
+#include <optional>
 #include <queue>
 
 #include "common/aabb_tree.h"
@@ -65,7 +67,7 @@ json smooth_options_to_json(const SmoothOptions& o) {
 SmoothResult smooth_part_boundaries(const Mesh& S, const Mesh& T, const Segmentation& seg,
                                     const std::vector<PartImages>& images,
                                     const Eigen::SparseMatrix<double>& W,
-                                    const SmoothOptions& options) {
+                                    const SmoothOptions& options, const AabbTree* target_tree) {
   const int nv = S.num_vertices();
   const int np = static_cast<int>(seg.parts.size());
   if (static_cast<int>(images.size()) != np)
@@ -151,7 +153,9 @@ SmoothResult smooth_part_boundaries(const Mesh& S, const Mesh& T, const Segmenta
       depth[static_cast<size_t>(k)] = distance_from(S, adj, seeds, in_part);
     }
   }
-  AabbTree tree(T);
+  std::optional<AabbTree> own_tree;
+  if (!target_tree) target_tree = &own_tree.emplace(T);
+  const AabbTree& tree = *target_tree;
   std::vector<int> hinted;
   std::vector<Eigen::Vector3d> hint(static_cast<size_t>(nv), Eigen::Vector3d::Zero());
   std::vector<char> has_hint(static_cast<size_t>(nv), 0);
@@ -288,6 +292,8 @@ SmoothedPositions run_smooth(const SmoothOptions& options, const Mesh& S, const 
       pi.bary.push_back(pm.bary[i]);
     }
   }
+  // The target's tree is built on another core meanwhile.
+  auto tree_future = std::async(std::launch::async, [&T] { return AabbTree(T); });
   EdgeWeights w = mean_value_weights(S.V, S.F);
   normalize_rows(w);
   std::vector<Eigen::Triplet<double>> trips;
@@ -297,7 +303,8 @@ SmoothedPositions run_smooth(const SmoothOptions& options, const Mesh& S, const 
       trips.emplace_back(i, w.neighbor[static_cast<size_t>(e)], w.weight[static_cast<size_t>(e)]);
   Eigen::SparseMatrix<double> W(S.num_vertices(), S.num_vertices());
   W.setFromTriplets(trips.begin(), trips.end());
-  SmoothResult r = smooth_part_boundaries(S, T, seg, images, W, options);
+  const AabbTree tree = tree_future.get();
+  SmoothResult r = smooth_part_boundaries(S, T, seg, images, W, options, &tree);
   SmoothedPositions out;
   out.position = r.position;
   out.status.reserve(r.status.size());

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/aabb_tree.h"
 #include "common/json_io.h"
 #include "common/mesh.h"
 #include "common/partmap_io.h"
@@ -47,11 +48,13 @@ struct SmoothResult {
 /// Stitches part images. S, T: source and target meshes; seg: the segmentation; images: one
 /// entry per part (images[k] for seg.parts[k]); W: #Vs by #Vs row-normalised positive
 /// mean-value weights of the source mesh (eq. 3.16). Throws AlgorithmError naming the part when
-/// a region without image has no constrained neighbour.
+/// a region without image has no constrained neighbour. target_tree (optional): an AABB tree of
+/// T, if the caller has one (built here otherwise).
 SmoothResult smooth_part_boundaries(const Mesh& S, const Mesh& T, const Segmentation& seg,
                                     const std::vector<PartImages>& images,
                                     const Eigen::SparseMatrix<double>& W,
-                                    const SmoothOptions& options);
+                                    const SmoothOptions& options,
+                                    const AabbTree* target_tree = nullptr);
 
 json smooth_options_to_json(const SmoothOptions& o);
 
