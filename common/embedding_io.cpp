@@ -1,6 +1,7 @@
 #include "common/embedding_io.h"
 
 #include <cmath>
+#include <utility>
 
 #include "common/errors.h"
 
@@ -156,7 +157,7 @@ json embedding_to_json(const Embedding& e) {
   return {{"schema", schema_tag("embedding", kEmbeddingSchemaMajor)},
           {"source_mesh", {{"vertices", e.source_vertices}, {"faces", e.source_faces}}},
           {"target_mesh", {{"vertices", e.target_vertices}, {"faces", e.target_faces}}},
-          {"parts", parts}};
+          {"parts", std::move(parts)}};
 }
 
 Embedding embedding_from_json(const json& doc, const std::string& path) {

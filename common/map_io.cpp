@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "common/aabb_tree.h"
 #include "common/errors.h"
@@ -90,9 +91,9 @@ json map_document(const SurfaceMap& map, int target_faces, const json& provenanc
   return {{"schema", schema_tag("map", kMapSchemaMajor)},
           {"source_vertices", map.size()},
           {"target_faces", target_faces},
-          {"target_face", faces},
-          {"bary", bary},
-          {"position", pos},
+          {"target_face", std::move(faces)},
+          {"bary", std::move(bary)},
+          {"position", std::move(pos)},
           {"provenance", provenance}};
 }
 

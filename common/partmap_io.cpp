@@ -1,6 +1,7 @@
 #include "common/partmap_io.h"
 
 #include <cmath>
+#include <utility>
 
 #include "common/embedding_io.h"
 #include "common/errors.h"
@@ -82,7 +83,7 @@ json partmap_to_json(const PartMapSet& m) {
   return {{"schema", schema_tag("partmap", kPartMapSchemaMajor)},
           {"source_mesh", {{"vertices", m.source_vertices}, {"faces", m.source_faces}}},
           {"target_mesh", {{"vertices", m.target_vertices}, {"faces", m.target_faces}}},
-          {"parts", parts}};
+          {"parts", std::move(parts)}};
 }
 
 PartMapSet partmap_from_json(const json& doc, const std::string& path) {

@@ -1,6 +1,7 @@
 #include "common/parts.h"
 
 #include <algorithm>
+#include <utility>
 
 #include "common/errors.h"
 
@@ -14,8 +15,10 @@ json side_to_json(const PartSide& s) {
                      {"cut", b.cut},
                      {"open", b.open},
                      {"fill", b.open ? "none" : "fan"}});
-  return {
-      {"nodes", s.nodes}, {"core_faces", s.core_faces}, {"faces", s.faces}, {"boundaries", loops}};
+  return {{"nodes", s.nodes},
+          {"core_faces", s.core_faces},
+          {"faces", s.faces},
+          {"boundaries", std::move(loops)}};
 }
 
 void check_ids(const std::vector<int>& ids, int n, const std::string& path,
@@ -74,7 +77,7 @@ json segmentation_to_json(const Segmentation& seg) {
                      {"source", side_to_json(p.source)},
                      {"target", side_to_json(p.target)},
                      {"open_cut", p.open_cut},
-                     {"matching_points", mps}});
+                     {"matching_points", std::move(mps)}});
   }
   json cuts = json::array();
   for (const auto& c : seg.cuts)
@@ -87,8 +90,8 @@ json segmentation_to_json(const Segmentation& seg) {
   return {{"schema", schema_tag("parts", kPartsSchemaMajor)},
           {"source_mesh", {{"vertices", seg.source_vertices}, {"faces", seg.source_faces}}},
           {"target_mesh", {{"vertices", seg.target_vertices}, {"faces", seg.target_faces}}},
-          {"cuts", cuts},
-          {"parts", parts}};
+          {"cuts", std::move(cuts)},
+          {"parts", std::move(parts)}};
 }
 
 Segmentation segmentation_from_json(const json& doc, const std::string& path) {

@@ -4,6 +4,7 @@
 #include <limits>
 #include <map>
 #include <queue>
+#include <utility>
 
 #include "common/errors.h"
 
@@ -195,13 +196,13 @@ json skeleton_to_json(const Skeleton& s) {
           {"D", s.D},
           {"terminals", s.terminals},
           {"junctions", s.junctions},
-          {"nodes", nodes},
-          {"edges", edges},
-          {"branches", branches},
+          {"nodes", std::move(nodes)},
+          {"edges", std::move(edges)},
+          {"branches", std::move(branches)},
           {"vertex_node", s.vertex_node},
-          {"vertex_branch", vb},
-          {"vertex_t", vt},
-          {"vertex_point", vp}};
+          {"vertex_branch", std::move(vb)},
+          {"vertex_t", std::move(vt)},
+          {"vertex_point", std::move(vp)}};
 }
 
 Skeleton skeleton_from_json(const json& doc, const std::string& path) {

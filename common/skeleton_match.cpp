@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <utility>
 
 #include "common/errors.h"
 
@@ -198,7 +199,7 @@ json skeleton_match_to_json(const SkeletonMatch& m) {
   return {{"schema", schema_tag("match", kMatchSchemaMajor)},
           {"source", {{"nodes", m.source_to_target.size()}}},
           {"target", {{"nodes", m.target_to_source.size()}}},
-          {"pairs", pairs},
+          {"pairs", std::move(pairs)},
           {"unmatched_source", m.unmatched_source},
           {"unmatched_target", m.unmatched_target},
           {"unmatched_source_detail", unmatched_json(m.unmatched_source_detail)},

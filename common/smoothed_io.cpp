@@ -1,5 +1,7 @@
 #include "common/smoothed_io.h"
 
+#include <utility>
+
 #include "common/errors.h"
 
 namespace xparam {
@@ -13,7 +15,7 @@ json smoothed_to_json(const SmoothedPositions& s) {
           {"target_mesh", {{"vertices", s.target_vertices}, {"faces", s.target_faces}}},
           {"stats", s.stats},
           {"status", s.status},
-          {"position", pos}};
+          {"position", std::move(pos)}};
 }
 
 SmoothedPositions smoothed_from_json(const json& doc, const std::string& path) {
