@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -740,6 +741,38 @@ std::string fmt(double v) {
   return buf;
 }
 
+// Text output appended to a string: numbers by std::to_chars, which prints exactly what printf's
+// "%.17g" (doubles) and "%d" print, without the stream machinery (ASCII PLY of the 19k horse
+// several times faster).
+class TextOut {
+ public:
+  explicit TextOut(std::string& out) : out_(out) {}
+  TextOut& operator<<(const char* s) {
+    out_ += s;
+    return *this;
+  }
+  TextOut& operator<<(char c) {
+    out_ += c;
+    return *this;
+  }
+  TextOut& number(double v) {
+    char buf[32];
+    const std::to_chars_result r =
+        std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 17);
+    out_.append(buf, static_cast<size_t>(r.ptr - buf));
+    return *this;
+  }
+  TextOut& number(long long v) {
+    char buf[24];
+    const std::to_chars_result r = std::to_chars(buf, buf + sizeof buf, v);
+    out_.append(buf, static_cast<size_t>(r.ptr - buf));
+    return *this;
+  }
+
+ private:
+  std::string& out_;
+};
+
 }  // namespace
 
 std::string file_extension(const std::string& path) {
@@ -827,16 +860,28 @@ void write_mesh(const std::string& path, const Mesh& mesh, const MeshWriteOption
   };
   std::string out;
   if (ext == "off") {
-    std::ostringstream os;
-    os << (colors ? "COFF\n" : "OFF\n") << mesh.V.rows() << " " << mesh.F.rows() << " 0\n";
+    TextOut t(out);
+    t << (colors ? "COFF\n" : "OFF\n");
+    t.number(static_cast<long long>(mesh.V.rows())) << ' ';
+    t.number(static_cast<long long>(mesh.F.rows())) << " 0\n";
     for (int i = 0; i < mesh.V.rows(); ++i) {
-      os << fmt(mesh.V(i, 0)) << " " << fmt(mesh.V(i, 1)) << " " << fmt(mesh.V(i, 2));
-      if (colors) os << " " << col(i, 0) << " " << col(i, 1) << " " << col(i, 2) << " 255";
-      os << "\n";
+      t.number(mesh.V(i, 0)) << ' ';
+      t.number(mesh.V(i, 1)) << ' ';
+      t.number(mesh.V(i, 2));
+      if (colors) {
+        t << ' ';
+        t.number(static_cast<long long>(col(i, 0))) << ' ';
+        t.number(static_cast<long long>(col(i, 1))) << ' ';
+        t.number(static_cast<long long>(col(i, 2))) << " 255";
+      }
+      t << '\n';
     }
-    for (int f = 0; f < mesh.F.rows(); ++f)
-      os << "3 " << mesh.F(f, 0) << " " << mesh.F(f, 1) << " " << mesh.F(f, 2) << "\n";
-    out = os.str();
+    for (int f = 0; f < mesh.F.rows(); ++f) {
+      t << "3 ";
+      t.number(static_cast<long long>(mesh.F(f, 0))) << ' ';
+      t.number(static_cast<long long>(mesh.F(f, 1))) << ' ';
+      t.number(static_cast<long long>(mesh.F(f, 2))) << '\n';
+    }
   } else if (ext == "obj") {
     std::ostringstream os;
     for (int i = 0; i < mesh.V.rows(); ++i)
@@ -857,16 +902,32 @@ void write_mesh(const std::string& path, const Mesh& mesh, const MeshWriteOption
       os << "element edge " << options.edges.rows() << "\nproperty int vertex1\nproperty int vertex2\n";
     os << "end_header\n";
     if (!options.binary) {
-      for (int i = 0; i < mesh.V.rows(); ++i) {
-        os << fmt(mesh.V(i, 0)) << " " << fmt(mesh.V(i, 1)) << " " << fmt(mesh.V(i, 2));
-        if (colors) os << " " << col(i, 0) << " " << col(i, 1) << " " << col(i, 2);
-        os << "\n";
-      }
-      for (int f = 0; f < mesh.F.rows(); ++f)
-        os << "3 " << mesh.F(f, 0) << " " << mesh.F(f, 1) << " " << mesh.F(f, 2) << "\n";
-      for (int e = 0; e < options.edges.rows(); ++e)
-        os << options.edges(e, 0) << " " << options.edges(e, 1) << "\n";
       out = os.str();
+      out.reserve(out.size() + static_cast<size_t>(mesh.V.rows()) * 64 +
+                  static_cast<size_t>(mesh.F.rows()) * 24);
+      TextOut t(out);
+      for (int i = 0; i < mesh.V.rows(); ++i) {
+        t.number(mesh.V(i, 0)) << ' ';
+        t.number(mesh.V(i, 1)) << ' ';
+        t.number(mesh.V(i, 2));
+        if (colors) {
+          t << ' ';
+          t.number(static_cast<long long>(col(i, 0))) << ' ';
+          t.number(static_cast<long long>(col(i, 1))) << ' ';
+          t.number(static_cast<long long>(col(i, 2)));
+        }
+        t << '\n';
+      }
+      for (int f = 0; f < mesh.F.rows(); ++f) {
+        t << "3 ";
+        t.number(static_cast<long long>(mesh.F(f, 0))) << ' ';
+        t.number(static_cast<long long>(mesh.F(f, 1))) << ' ';
+        t.number(static_cast<long long>(mesh.F(f, 2))) << '\n';
+      }
+      for (int e = 0; e < options.edges.rows(); ++e) {
+        t.number(static_cast<long long>(options.edges(e, 0))) << ' ';
+        t.number(static_cast<long long>(options.edges(e, 1))) << '\n';
+      }
     } else {
       out = os.str();
       auto put = [&](const void* p, size_t n) { out.append(static_cast<const char*>(p), n); };
