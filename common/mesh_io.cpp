@@ -773,6 +773,39 @@ class TextOut {
   std::string& out_;
 };
 
+int color_byte(const MeshWriteOptions& o, int i, int k) {
+  const double c = std::clamp(o.vertex_colors(i, k), 0.0, 1.0);
+  return static_cast<int>(std::lround(c * 255.0));
+}
+
+// One line per vertex, "x y z", then " r g b" and `color_tail` if there are colours.
+void text_vertices(TextOut& t, const Mesh& mesh, const MeshWriteOptions& o, bool colors,
+                   const char* color_tail) {
+  for (int i = 0; i < mesh.V.rows(); ++i) {
+    t.number(mesh.V(i, 0)) << ' ';
+    t.number(mesh.V(i, 1)) << ' ';
+    t.number(mesh.V(i, 2));
+    if (colors) {
+      for (int k = 0; k < 3; ++k) {
+        t << ' ';
+        t.number(static_cast<long long>(color_byte(o, i, k)));
+      }
+      t << color_tail;
+    }
+    t << '\n';
+  }
+}
+
+// One line per face, "3 a b c".
+void text_faces(TextOut& t, const Mesh& mesh) {
+  for (int f = 0; f < mesh.F.rows(); ++f) {
+    t << "3 ";
+    t.number(static_cast<long long>(mesh.F(f, 0))) << ' ';
+    t.number(static_cast<long long>(mesh.F(f, 1))) << ' ';
+    t.number(static_cast<long long>(mesh.F(f, 2))) << '\n';
+  }
+}
+
 }  // namespace
 
 std::string file_extension(const std::string& path) {
@@ -854,34 +887,15 @@ RawMesh read_mesh_raw(const std::string& path) {
 void write_mesh(const std::string& path, const Mesh& mesh, const MeshWriteOptions& options) {
   const std::string ext = file_extension(path);
   const bool colors = options.vertex_colors.rows() == mesh.V.rows() && mesh.V.rows() > 0;
-  auto col = [&](int i, int k) {
-    double c = std::clamp(options.vertex_colors(i, k), 0.0, 1.0);
-    return static_cast<int>(std::lround(c * 255.0));
-  };
+  auto col = [&](int i, int k) { return color_byte(options, i, k); };
   std::string out;
   if (ext == "off") {
     TextOut t(out);
     t << (colors ? "COFF\n" : "OFF\n");
     t.number(static_cast<long long>(mesh.V.rows())) << ' ';
     t.number(static_cast<long long>(mesh.F.rows())) << " 0\n";
-    for (int i = 0; i < mesh.V.rows(); ++i) {
-      t.number(mesh.V(i, 0)) << ' ';
-      t.number(mesh.V(i, 1)) << ' ';
-      t.number(mesh.V(i, 2));
-      if (colors) {
-        t << ' ';
-        t.number(static_cast<long long>(col(i, 0))) << ' ';
-        t.number(static_cast<long long>(col(i, 1))) << ' ';
-        t.number(static_cast<long long>(col(i, 2))) << " 255";
-      }
-      t << '\n';
-    }
-    for (int f = 0; f < mesh.F.rows(); ++f) {
-      t << "3 ";
-      t.number(static_cast<long long>(mesh.F(f, 0))) << ' ';
-      t.number(static_cast<long long>(mesh.F(f, 1))) << ' ';
-      t.number(static_cast<long long>(mesh.F(f, 2))) << '\n';
-    }
+    text_vertices(t, mesh, options, colors, " 255");
+    text_faces(t, mesh);
   } else if (ext == "obj") {
     std::ostringstream os;
     for (int i = 0; i < mesh.V.rows(); ++i)
@@ -906,24 +920,8 @@ void write_mesh(const std::string& path, const Mesh& mesh, const MeshWriteOption
       out.reserve(out.size() + static_cast<size_t>(mesh.V.rows()) * 64 +
                   static_cast<size_t>(mesh.F.rows()) * 24);
       TextOut t(out);
-      for (int i = 0; i < mesh.V.rows(); ++i) {
-        t.number(mesh.V(i, 0)) << ' ';
-        t.number(mesh.V(i, 1)) << ' ';
-        t.number(mesh.V(i, 2));
-        if (colors) {
-          t << ' ';
-          t.number(static_cast<long long>(col(i, 0))) << ' ';
-          t.number(static_cast<long long>(col(i, 1))) << ' ';
-          t.number(static_cast<long long>(col(i, 2)));
-        }
-        t << '\n';
-      }
-      for (int f = 0; f < mesh.F.rows(); ++f) {
-        t << "3 ";
-        t.number(static_cast<long long>(mesh.F(f, 0))) << ' ';
-        t.number(static_cast<long long>(mesh.F(f, 1))) << ' ';
-        t.number(static_cast<long long>(mesh.F(f, 2))) << '\n';
-      }
+      text_vertices(t, mesh, options, colors, "");
+      text_faces(t, mesh);
       for (int e = 0; e < options.edges.rows(); ++e) {
         t.number(static_cast<long long>(options.edges(e, 0))) << ' ';
         t.number(static_cast<long long>(options.edges(e, 1))) << '\n';
