@@ -742,8 +742,7 @@ std::string fmt(double v) {
 }
 
 // Text output appended to a string: numbers by std::to_chars, which prints exactly what printf's
-// "%.17g" (doubles) and "%d" print, without the stream machinery (ASCII PLY of the 19k horse
-// several times faster).
+// "%.17g" (doubles) and "%d" print, without the stream machinery.
 class TextOut {
  public:
   explicit TextOut(std::string& out) : out_(out) {}

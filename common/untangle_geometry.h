@@ -1,6 +1,7 @@
 // What the untangling steps (untangle_map, untangle_in_charts, relocate_corners_jointly) derive
 // from the two meshes alone: built once per map and shared, instead of once per step and pass
-// (on the 19k tosca horse each build is about 40 ms, mostly the mean-value weights).
+// (on the 19k tosca horse the mean-value weights alone took 84 ms of a one-thread reproject
+// profile, built four times).
 #pragma once
 
 #include <Eigen/Dense>
